@@ -102,6 +102,12 @@ impl UniformGrid {
         self.cell_start = cursor_base;
     }
 
+    /// The point indices in cell order (ascending within a cell): a permutation of the points.
+    #[inline]
+    pub fn sorted(&self) -> &[u32] {
+        &self.sorted
+    }
+
     /// The integer cell coordinates of `p`, unclamped (may lie outside the grid).
     #[inline]
     pub fn raw_coords(&self, p: &Vec3) -> [i64; 3] {
@@ -145,6 +151,14 @@ impl UniformGrid {
     /// in a fixed order (z, y, x of the cells, then ascending index).
     #[inline]
     pub fn for_each_candidate(&self, c: [i64; 3], mut f: impl FnMut(u32)) {
+        self.for_each_candidate_row(c, |row| row.iter().for_each(|&j| f(j)));
+    }
+
+    /// Calls `f` with the points of the 27 cells around raw coordinates `c`, one slice per
+    /// row of up to three cells contiguous along x, in the order of
+    /// [`UniformGrid::for_each_candidate`].
+    #[inline]
+    pub fn for_each_candidate_row(&self, c: [i64; 3], mut f: impl FnMut(&[u32])) {
         if self.sorted.is_empty() {
             return;
         }
@@ -163,9 +177,7 @@ impl UniformGrid {
                 let a = self.cell_start[row + *rx.start() as usize] as usize;
                 let b = self.cell_start[row + *rx.end() as usize + 1] as usize;
                 // Cells along x are contiguous in `sorted`: one slice for the whole row.
-                for &j in &self.sorted[a..b] {
-                    f(j);
-                }
+                f(&self.sorted[a..b]);
             }
         }
     }

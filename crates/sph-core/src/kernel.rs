@@ -102,6 +102,106 @@ impl CubicSpline {
     }
 }
 
+/// `if c { a } else { b }` written so that it compiles to a vector blend.
+#[inline(always)]
+fn select(c: bool, a: Real, b: Real) -> Real {
+    if c { a } else { b }
+}
+
+/// The most displacements one call of [`CubicSpline::w_and_grad_block`] takes.
+pub const KERNEL_BLOCK: usize = 64;
+
+/// Displacements `x_i - x_j` of up to [`KERNEL_BLOCK`] pairs, as structure of arrays.
+#[derive(Clone, Copy, Debug)]
+pub struct DisplacementBlock {
+    /// x components (m).
+    pub x: [Real; KERNEL_BLOCK],
+    /// y components (m).
+    pub y: [Real; KERNEL_BLOCK],
+    /// z components (m).
+    pub z: [Real; KERNEL_BLOCK],
+}
+
+impl Default for DisplacementBlock {
+    fn default() -> Self {
+        Self {
+            x: [0.0; KERNEL_BLOCK],
+            y: [0.0; KERNEL_BLOCK],
+            z: [0.0; KERNEL_BLOCK],
+        }
+    }
+}
+
+impl CubicSpline {
+    /// `W` and `grad W` of the first `len` displacements of `block`, into `w[..len]` and
+    /// `grad[..len]`: the same values, bit for bit, as [`CubicSpline::w_and_grad`] one pair at a
+    /// time, but branch-free so that the loop runs in vector registers (AVX2 when the CPU has
+    /// it; `simd` from [`crate::candidates::simd_available`]).
+    #[inline]
+    pub fn w_and_grad_block(
+        &self,
+        block: &DisplacementBlock,
+        len: usize,
+        w: &mut [Real],
+        grad: &mut [Vec3],
+        simd: bool,
+    ) {
+        let len = len.min(KERNEL_BLOCK);
+        let mut factor = [0.0 as Real; KERNEL_BLOCK];
+        #[cfg(all(target_arch = "x86_64", not(feature = "f64")))]
+        if simd {
+            // SAFETY: `simd` is true only when the CPU reports AVX2.
+            unsafe { self.block_avx2(block, len, &mut w[..len], &mut factor) };
+        } else {
+            self.block_body(block, len, &mut w[..len], &mut factor);
+        }
+        #[cfg(not(all(target_arch = "x86_64", not(feature = "f64"))))]
+        {
+            let _ = simd;
+            self.block_body(block, len, &mut w[..len], &mut factor);
+        }
+        for (t, g) in grad[..len].iter_mut().enumerate() {
+            *g = Vec3::new(block.x[t] * factor[t], block.y[t] * factor[t], block.z[t] * factor[t]);
+        }
+    }
+
+    /// [`CubicSpline::block_body`] compiled for AVX2.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(all(target_arch = "x86_64", not(feature = "f64")))]
+    #[target_feature(enable = "avx2")]
+    unsafe fn block_avx2(&self, block: &DisplacementBlock, len: usize, w: &mut [Real], factor: &mut [Real]) {
+        self.block_body(block, len, w, factor);
+    }
+
+    /// The branch-free form of [`CubicSpline::w_of_distance`] and [`CubicSpline::grad_factor`],
+    /// with the same operations in the same order.
+    #[inline(always)]
+    fn block_body(&self, block: &DisplacementBlock, len: usize, w: &mut [Real], factor: &mut [Real]) {
+        let (k, l, h, inv_h) = (self.k, self.l, self.support_radius_m, self.inv_h);
+        let xyz = block.x[..len].iter().zip(&block.y[..len]).zip(&block.z[..len]);
+        for (((&x, &y), &z), (w, factor)) in xyz.zip(w.iter_mut().zip(factor.iter_mut())) {
+            let r = (x * x + y * y + z * z).sqrt();
+            let q = r * inv_h;
+            let q2 = q * q;
+            let a = 1.0 - q;
+            let inner = k * (6.0 * q2 * q - 6.0 * q2 + 1.0);
+            let outer = 2.0 * k * a * a * a;
+            let scale = l / (r * h);
+            let g_inner = scale * q * (3.0 * q - 2.0);
+            let g_outer = -scale * a * a;
+            // Selects, not branches: both pieces are computed, the masks pick one.
+            let near = q <= 0.5;
+            let within = q <= 1.0;
+            let w_piece = select(near, inner, outer);
+            *w = select(within, w_piece, 0.0);
+            let g_piece = select(near, g_inner, g_outer);
+            *factor = select(within & (q >= 1.0e-6), g_piece, 0.0);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -152,6 +252,42 @@ mod tests {
         }
         let integral = sum * dx * dx * dx;
         assert!((integral - 1.0).abs() < 1e-3, "integral {integral}");
+    }
+
+    #[test]
+    fn block_evaluation_equals_pairwise_evaluation_bit_for_bit() {
+        let k = kernel();
+        let h = k.support_radius();
+        let mut block = DisplacementBlock::default();
+        // Every branch: the origin, the inner and outer pieces, q = 1/2 and 1 exactly, beyond.
+        let radii = [0.0, 1e-9, 0.1 * h, 0.5 * h, 0.5001 * h, 0.8 * h, h, 1.2 * h];
+        let mut len = 0;
+        for (a, &r) in radii.iter().enumerate() {
+            for dir in [
+                Vec3::new(1.0, 0.0, 0.0),
+                Vec3::new(0.36, -0.48, 0.8),
+                Vec3::new(-0.6, 0.0, 0.8),
+            ] {
+                let x = dir * r * (1.0 + 1e-3 * a as Real);
+                block.x[len] = x.x;
+                block.y[len] = x.y;
+                block.z[len] = x.z;
+                len += 1;
+            }
+        }
+        for simd in [false, crate::candidates::simd_available()] {
+            let mut w = [0.0; KERNEL_BLOCK];
+            let mut g = [Vec3::zeros(); KERNEL_BLOCK];
+            k.w_and_grad_block(&block, len, &mut w, &mut g, simd);
+            for t in 0..len {
+                let x = Vec3::new(block.x[t], block.y[t], block.z[t]);
+                let (we, ge) = k.w_and_grad(&x);
+                assert_eq!(w[t].to_bits(), we.to_bits(), "W at {x:?}");
+                for c in 0..3 {
+                    assert_eq!(g[t][c].to_bits(), ge[c].to_bits(), "grad W at {x:?}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -19,6 +19,7 @@
 #![cfg_attr(feature = "f64", allow(clippy::unnecessary_cast))]
 
 pub mod boundary;
+pub mod candidates;
 pub mod context;
 pub mod diagnostics;
 pub mod error;

@@ -5,11 +5,13 @@
 //!
 //! Built in parallel without locks over fixed chunks of particles; each particle's list is in
 //! the fixed order of [`UniformGrid::for_each_candidate`], so the result is the same for any
-//! thread count. Consecutive particles in one cell (the fluid is kept sorted by cell) share
-//! one gather of their candidates.
+//! thread count. The queries are visited in the fluid grid's cell order, so that the
+//! particles of one cell share one gather of their candidates, and the distance test runs
+//! eight candidates at a time ([`crate::candidates`]).
 
+use crate::candidates::{CandidateBlock, select_within, simd_available};
 use crate::grid::UniformGrid;
-use crate::kernel::CubicSpline;
+use crate::kernel::{CubicSpline, DisplacementBlock, KERNEL_BLOCK};
 use crate::real::{Real, Vec3};
 use rayon::prelude::*;
 
@@ -68,11 +70,7 @@ impl PairList {
 struct ChunkScratch {
     found: Vec<u32>,
     counts: Vec<u32>,
-    cand_index: Vec<u32>,
-    cand_x: Vec<Real>,
-    cand_y: Vec<Real>,
-    cand_z: Vec<Real>,
-    d2: Vec<Real>,
+    candidates: CandidateBlock,
     selected: Vec<u32>,
 }
 
@@ -88,6 +86,7 @@ pub struct Neighborhood {
     boundary_grid_points: usize,
     boundary_grid_valid: bool,
     scratch: Vec<ChunkScratch>,
+    sources: ListSources,
 }
 
 impl Neighborhood {
@@ -124,42 +123,68 @@ impl Neighborhood {
         if self.scratch.len() < chunks {
             self.scratch.resize_with(chunks, ChunkScratch::default);
         }
+        let order = self.fluid_grid.sorted();
         build_pairs(
             &mut self.fluid,
             &self.fluid_grid,
             fluid,
+            order,
             fluid,
             true,
             kernel,
             &mut self.scratch[..chunks],
+            &mut self.sources,
         );
         build_pairs(
             &mut self.boundary,
             &self.boundary_grid,
             fluid,
+            order,
             boundary,
             false,
             kernel,
             &mut self.scratch[..chunks],
+            &mut self.sources,
         );
     }
 }
 
+/// Where each query particle's list sits in the chunk buffers of pass 1.
+#[derive(Clone, Debug, Default)]
+struct ListSources {
+    /// The chunk holding particle `i`'s list.
+    chunk: Vec<u32>,
+    /// The list's start within that chunk's `found`.
+    start: Vec<u32>,
+    /// The list's length.
+    count: Vec<u32>,
+}
+
 /// Pair lists from each `query` point to the `points` (indexed by `grid`) within `h`.
+///
+/// Pass 1 walks the queries in `order` (the fluid grid's cell order), so that all the
+/// particles of one cell share one gather of candidates however far the particles have moved
+/// since the last reorder; pass 2 writes each particle's list into the CSR arrays in particle
+/// order and caches W and grad W. Each list is in the fixed candidate order of its cell, so the
+/// result does not depend on `order` or on the thread count.
 fn build_pairs(
     out: &mut PairList,
     grid: &UniformGrid,
     query: &[Vec3],
+    order: &[u32],
     points: &[Vec3],
     exclude_self: bool,
     kernel: &CubicSpline,
     scratch: &mut [ChunkScratch],
+    sources: &mut ListSources,
 ) {
     let n = query.len();
+    debug_assert_eq!(order.len(), n);
     let h = kernel.support_radius();
     let h2 = h * h;
 
-    // Pass 1: candidate gather and distance test, into per-chunk buffers.
+    // Pass 1: candidate gather (once per cell) and distance test, into per-chunk buffers.
+    let simd = simd_available();
     scratch.par_iter_mut().enumerate().for_each(|(c, s)| {
         let lo = c * CHUNK;
         let hi = (lo + CHUNK).min(n);
@@ -169,66 +194,50 @@ fn build_pairs(
         if s.found.capacity() < 48 * CHUNK {
             s.found.reserve(48 * CHUNK);
         }
-        if s.cand_index.capacity() < 1024 {
-            s.cand_index.reserve(1024);
-            s.cand_x.reserve(1024);
-            s.cand_y.reserve(1024);
-            s.cand_z.reserve(1024);
-            s.d2.reserve(1024);
-            s.selected.reserve(1025);
+        s.candidates.reserve(1024);
+        if s.selected.len() < 1024 {
+            s.selected.resize(1024, 0);
         }
         let mut last_cell = [i64::MIN; 3];
-        for i in lo..hi {
-            let xi = query[i];
+        for &i in &order[lo..hi] {
+            let xi = query[i as usize];
             let cell = grid.raw_coords(&xi);
-            if cell != last_cell || points.is_empty() {
+            if cell != last_cell {
                 last_cell = cell;
-                s.cand_index.clear();
-                s.cand_x.clear();
-                s.cand_y.clear();
-                s.cand_z.clear();
-                grid.for_each_candidate(cell, |j| {
-                    let p = points[j as usize];
-                    s.cand_index.push(j);
-                    s.cand_x.push(p.x);
-                    s.cand_y.push(p.y);
-                    s.cand_z.push(p.z);
-                });
-                s.d2.resize(s.cand_index.len(), 0.0);
-                s.selected.resize(s.cand_index.len() + 1, 0);
+                s.candidates.clear();
+                grid.for_each_candidate_row(cell, |row| s.candidates.extend_from_row(row, points));
+                s.candidates.seal();
+                if s.selected.len() < s.candidates.padded_len() {
+                    s.selected.resize(s.candidates.padded_len(), 0);
+                }
             }
-            // Distances for all candidates in one tight (vectorisable) loop.
-            for (((d, x), y), z) in s.d2.iter_mut().zip(&s.cand_x).zip(&s.cand_y).zip(&s.cand_z) {
-                let dx = xi.x - x;
-                let dy = xi.y - y;
-                let dz = xi.z - z;
-                *d = dx * dx + dy * dy + dz * dz;
-            }
-            // Branch-free compaction: every candidate is written, the count advances only for
-            // accepted ones (about one candidate in seven is a neighbour, so a branch would
-            // mispredict often).
-            let mut count = 0usize;
-            for (&d, &j) in s.d2.iter().zip(&s.cand_index) {
-                s.selected[count] = j;
-                let accept = d < h2 && !(exclude_self && j as usize == i);
-                count += accept as usize;
-            }
+            let own = if exclude_self { i } else { u32::MAX };
+            let count = select_within(&xi, &s.candidates, h2, own, &mut s.selected, simd);
             s.found.extend_from_slice(&s.selected[..count]);
             s.counts.push(count as u32);
         }
     });
 
-    // Offsets: a sequential prefix sum (cheap next to the passes).
+    // Where each particle's list is, then the offsets: sequential (cheap next to the passes).
+    sources.chunk.resize(n, 0);
+    sources.start.resize(n, 0);
+    sources.count.resize(n, 0);
+    for (c, s) in scratch.iter().enumerate() {
+        let mut start = 0u32;
+        for (&i, &count) in order[c * CHUNK..].iter().zip(&s.counts) {
+            let i = i as usize;
+            sources.chunk[i] = c as u32;
+            sources.start[i] = start;
+            sources.count[i] = count;
+            start += count;
+        }
+    }
     out.offsets.resize(n + 1, 0);
     out.offsets[0] = 0;
     let mut running = 0u32;
-    let mut i = 0;
-    for s in scratch.iter() {
-        for &count in &s.counts {
-            running += count;
-            i += 1;
-            out.offsets[i] = running;
-        }
+    for (i, &count) in sources.count.iter().enumerate() {
+        running += count;
+        out.offsets[i + 1] = running;
     }
     let total = running as usize;
     // Headroom when growing, so that the pair count's ups and downs do not reallocate every
@@ -246,89 +255,83 @@ fn build_pairs(
     out.kernel.resize(total, 0.0);
     out.gradients.resize(total, Vec3::zeros());
 
-    // Pass 2: copy into place and cache W and grad W, chunk by chunk (disjoint ranges).
+    // Pass 2: copy into place and cache W and grad W, in particle chunks (disjoint ranges).
     // The slices are split per chunk without allocating, by recursing through rayon::join.
-    fn fill(
-        chunk_range: std::ops::Range<usize>,
-        idx: &mut [u32],
-        w: &mut [Real],
-        g: &mut [Vec3],
-        scratch: &[ChunkScratch],
-        offsets: &[u32],
-        query: &[Vec3],
-        points: &[Vec3],
-        kernel: &CubicSpline,
-        n: usize,
-    ) {
-        if chunk_range.len() > 1 {
-            let mid = chunk_range.start + chunk_range.len() / 2;
-            let base = offsets[(chunk_range.start * CHUNK).min(n)] as usize;
+    let job = FillJob {
+        scratch,
+        sources,
+        offsets: &out.offsets,
+        query,
+        points,
+        kernel,
+        simd,
+        n,
+    };
+    job.fill(
+        0..n.div_ceil(CHUNK),
+        &mut out.indices,
+        &mut out.kernel,
+        &mut out.gradients,
+    );
+}
+
+/// The read-only inputs of pass 2 of [`build_pairs`].
+struct FillJob<'a> {
+    scratch: &'a [ChunkScratch],
+    sources: &'a ListSources,
+    offsets: &'a [u32],
+    query: &'a [Vec3],
+    points: &'a [Vec3],
+    kernel: &'a CubicSpline,
+    simd: bool,
+    n: usize,
+}
+
+impl FillJob<'_> {
+    /// Fills the pairs of particle chunks `chunks`, whose pairs are exactly `idx`, `w`, `g`.
+    fn fill(&self, chunks: std::ops::Range<usize>, idx: &mut [u32], w: &mut [Real], g: &mut [Vec3]) {
+        let (n, offsets) = (self.n, self.offsets);
+        if chunks.len() > 1 {
+            let mid = chunks.start + chunks.len() / 2;
+            let base = offsets[(chunks.start * CHUNK).min(n)] as usize;
             let split = offsets[(mid * CHUNK).min(n)] as usize - base;
             let (i1, i2) = idx.split_at_mut(split);
             let (w1, w2) = w.split_at_mut(split);
             let (g1, g2) = g.split_at_mut(split);
             rayon::join(
-                || {
-                    fill(
-                        chunk_range.start..mid,
-                        i1,
-                        w1,
-                        g1,
-                        scratch,
-                        offsets,
-                        query,
-                        points,
-                        kernel,
-                        n,
-                    )
-                },
-                || {
-                    fill(
-                        mid..chunk_range.end,
-                        i2,
-                        w2,
-                        g2,
-                        scratch,
-                        offsets,
-                        query,
-                        points,
-                        kernel,
-                        n,
-                    )
-                },
+                || self.fill(chunks.start..mid, i1, w1, g1),
+                || self.fill(mid..chunks.end, i2, w2, g2),
             );
             return;
         }
-        let Some(c) = chunk_range.clone().next() else {
+        let Some(c) = chunks.clone().next() else {
             return;
         };
-        let s = &scratch[c];
-        idx.copy_from_slice(&s.found);
         let lo = c * CHUNK;
         let base = offsets[lo] as usize;
+        let mut block = DisplacementBlock::default();
         for i in lo..(lo + CHUNK).min(n) {
-            let xi = query[i];
-            let a = offsets[i] as usize - base;
+            let xi = self.query[i];
+            let a0 = offsets[i] as usize - base;
             let b = offsets[i + 1] as usize - base;
-            for k in a..b {
-                let (wk, gk) = kernel.w_and_grad(&(xi - points[idx[k] as usize]));
-                w[k] = wk;
-                g[k] = gk;
+            let found = &self.scratch[self.sources.chunk[i] as usize].found;
+            let start = self.sources.start[i] as usize;
+            idx[a0..b].copy_from_slice(&found[start..start + (b - a0)]);
+            let mut a = a0;
+            while a < b {
+                let len = (b - a).min(KERNEL_BLOCK);
+                for (t, &j) in idx[a..a + len].iter().enumerate() {
+                    let d = xi - self.points[j as usize];
+                    block.x[t] = d.x;
+                    block.y[t] = d.y;
+                    block.z[t] = d.z;
+                }
+                self.kernel
+                    .w_and_grad_block(&block, len, &mut w[a..a + len], &mut g[a..a + len], self.simd);
+                a += len;
             }
         }
     }
-    fill(
-        0..scratch.len(),
-        &mut out.indices,
-        &mut out.kernel,
-        &mut out.gradients,
-        scratch,
-        &out.offsets,
-        query,
-        points,
-        kernel,
-        n,
-    );
 }
 
 /// The brute-force O(N^2) oracle: for each query point, the indices of `points` within `h`

@@ -40,14 +40,15 @@ impl<'a> DensityRate<'a> {
         let v = self.velocities;
         let vi = v[i];
         let mut fluid: Real = 0.0;
-        for k in nb.fluid.range(i) {
-            let j = nb.fluid.indices[k] as usize;
-            fluid += (vi - v[j]).dot(&nb.fluid.gradients[k]);
+        let r = nb.fluid.range(i);
+        for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
+            fluid += (vi - v[j as usize]).dot(g);
         }
         let mut solid: Real = 0.0;
-        for k in nb.boundary.range(i) {
-            let b = nb.boundary.indices[k] as usize;
-            solid += self.boundary_volumes[b] * (vi - self.boundary_velocities[b]).dot(&nb.boundary.gradients[k]);
+        let r = nb.boundary.range(i);
+        for (&b, g) in nb.boundary.indices[r.clone()].iter().zip(&nb.boundary.gradients[r]) {
+            let b = b as usize;
+            solid += self.boundary_volumes[b] * (vi - self.boundary_velocities[b]).dot(g);
         }
         self.rest_volume * fluid + solid
     }

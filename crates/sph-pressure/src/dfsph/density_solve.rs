@@ -1,7 +1,7 @@
 //! The DFSPH constant-density solve (Bender and Koschier 2017, Algorithm 3; methods.md
 //! section 6), run in `project` on the predicted velocities `v* = u(n) + dt a`.
 
-use super::jacobi::{KappaOperator, KappaSolve};
+use super::jacobi::{DensitySource, KappaOperator, KappaSolve};
 use super::{DfsphFields, DfsphParams, DfsphScratch};
 use crate::advection::DensityRate;
 use crate::iteration::{StopRule, iterate};
@@ -43,13 +43,9 @@ pub(crate) fn density_solve(
     let rho0 = ctx.fluid.rest_density();
     let v0 = ctx.fluid.rest_volume();
 
+    // The source s_i = 1 - rho_adv_i is measured in the first evaluation's pass over the pairs.
     let rate = DensityRate::new(ctx.neighbors, &ctx.fluid.velocities, ctx.boundary, v0);
     let rho = &ctx.fluid.densities;
-    scratch
-        .source
-        .par_iter_mut()
-        .enumerate()
-        .for_each(|(i, s)| *s = 1.0 - (rho[i] / rho0 + dt * rate.at(i)));
 
     let warm = params.warm_start_fraction;
     let stored = ctx.fluid.fields.scalar(fields.kappa);
@@ -65,7 +61,13 @@ pub(crate) fn density_solve(
             boundary_sums: &scratch.boundary_sums,
             rest_volume: v0,
         },
-        source: &scratch.source,
+        source: &mut scratch.source,
+        pending_source: Some(DensitySource {
+            rate,
+            densities: rho,
+            rest_density: rho0,
+            dt,
+        }),
         factors: &scratch.factors,
         tau: dt * dt,
         relaxation: params.relaxation_fraction,

@@ -3,7 +3,6 @@
 
 use super::jacobi::{KappaOperator, KappaSolve};
 use super::{DfsphFields, DfsphParams, DfsphScratch};
-use crate::advection::DensityRate;
 use crate::iteration::{StopRule, iterate};
 use rayon::prelude::*;
 use sph_core::{Real, SolveReport, StepContext};
@@ -15,7 +14,8 @@ use sph_core::{Real, SolveReport, StepContext};
 ///   `D_i = sum_j V0 (v_i - v_j) . ∇W_ij + sum_b V_b (v_i - v_b) . ∇W_ib` (1/s): only
 ///   compression counts, and particles with fewer than `divergence_min_neighbors` neighbours
 ///   (fluid and boundary; default 20, for 3D) get no source, because their rate is dominated by
-///   the particle deficiency at the free surface.
+///   the particle deficiency at the free surface. `D_i` comes from `prepare`
+///   (`compute_factors_and_rates`), measured on the same `u(n)` in the pass of the factors.
 /// - Warm start `kappa_v = warm_start_fraction * kappa_v(previous step) * dt_prev / dt`: the
 ///   velocity change `dt a(kappa_v)` is what carries over, so the unknown is rescaled to this
 ///   `dt` (`previous_dt_s`, 0 before the first solve, which starts from zero anyway).
@@ -45,13 +45,15 @@ pub(crate) fn divergence_solve(
     let v0 = ctx.fluid.rest_volume();
     let nb = ctx.neighbors;
 
-    let rate = DensityRate::new(nb, &ctx.fluid.velocities, ctx.boundary, v0);
+    // The density rate of u(n) was measured in `prepare`, in the pass of the factors, on
+    // these same velocities (the step runs `prepare` and then this solve, with nothing between).
     let min_neighbors = params.divergence_min_neighbors as usize;
+    let rates = &scratch.rates;
     scratch.source.par_iter_mut().enumerate().for_each(|(i, s)| {
         *s = if nb.fluid.count(i) + nb.boundary.count(i) < min_neighbors {
             0.0
         } else {
-            -rate.at(i).max(0.0)
+            -rates[i].max(0.0)
         };
     });
 
@@ -69,7 +71,8 @@ pub(crate) fn divergence_solve(
             boundary_sums: &scratch.boundary_sums,
             rest_volume: v0,
         },
-        source: &scratch.source,
+        source: &mut scratch.source,
+        pending_source: None,
         factors: &scratch.factors,
         tau: dt,
         relaxation: params.relaxation_fraction,

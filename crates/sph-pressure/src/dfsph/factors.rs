@@ -1,7 +1,7 @@
 //! The DFSPH factor (Bender and Koschier 2017, Eq. 11; methods.md section 6).
 
 use rayon::prelude::*;
-use sph_core::{Neighborhood, Real, Vec3};
+use sph_core::{Boundary, Neighborhood, Real, Vec3};
 
 /// A denominator at or below this (1/m^2) gives a zero factor: the particle has (nearly) no
 /// neighbours and takes no pressure (methods.md section 6).
@@ -11,31 +11,48 @@ pub(crate) const MIN_FACTOR_DENOMINATOR: Real = 1.0e-5;
 /// the denominator is at most [`MIN_FACTOR_DENOMINATOR`]. Boundaries enter only the first
 /// sum: they do not move, so they contribute no second-order term. `-1 / f_i` is the diagonal
 /// of the operator `A` of [`super::jacobi`]; it depends only on the positions.
-pub(crate) fn compute_factors(
+///
+/// In the same pass over the pairs (the pair lists are the step's largest memory stream, so
+/// one pass instead of two), `sum_b V_b ∇W_ib` goes to `boundary_sums` and the density rate
+/// `D_i = sum_j V0 (v_i - v_j) . ∇W_ij + sum_b V_b (v_i - v_b) . ∇W_ib` of `velocities` (1/s,
+/// [`crate::advection::DensityRate::at`]) to `rates`: the divergence solve's source.
+pub(crate) fn compute_factors_and_rates(
     neighbors: &Neighborhood,
-    boundary_volumes: &[Real],
+    boundary: &Boundary,
+    velocities: &[Vec3],
     rest_volume: Real,
     out: &mut [Real],
     boundary_sums: &mut [Vec3],
+    rates: &mut [Real],
 ) {
     let nb = neighbors;
+    let (volumes, vb) = (&boundary.volumes, &boundary.velocities);
     out.par_iter_mut()
         .zip(boundary_sums.par_iter_mut())
+        .zip(rates.par_iter_mut())
         .enumerate()
-        .for_each(|(i, (f, bsum))| {
+        .for_each(|(i, ((f, bsum), rate))| {
+            let vi = velocities[i];
             let mut sum = Vec3::zeros();
             let mut sum_sq: Real = 0.0;
-            for k in nb.fluid.range(i) {
-                let g = nb.fluid.gradients[k] * rest_volume;
-                sum += g;
-                sum_sq += g.norm_squared();
+            let mut fluid_rate: Real = 0.0;
+            let r = nb.fluid.range(i);
+            for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
+                let gv = g * rest_volume;
+                sum += gv;
+                sum_sq += gv.norm_squared();
+                fluid_rate += (vi - velocities[j as usize]).dot(g);
             }
             let mut solid = Vec3::zeros();
-            for k in nb.boundary.range(i) {
-                let b = nb.boundary.indices[k] as usize;
-                solid += nb.boundary.gradients[k] * boundary_volumes[b];
+            let mut solid_rate: Real = 0.0;
+            let r = nb.boundary.range(i);
+            for (&b, g) in nb.boundary.indices[r.clone()].iter().zip(&nb.boundary.gradients[r]) {
+                let b = b as usize;
+                solid += g * volumes[b];
+                solid_rate += volumes[b] * (vi - vb[b]).dot(g);
             }
             *bsum = solid;
+            *rate = rest_volume * fluid_rate + solid_rate;
             sum += solid;
             let denominator = sum.norm_squared() + sum_sq;
             *f = if denominator > MIN_FACTOR_DENOMINATOR {

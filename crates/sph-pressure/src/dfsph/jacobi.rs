@@ -25,6 +25,7 @@
 //! `mean_i max(tau (A kappa)_i - s_i, 0)`: the compression (or compression rate) left after the
 //! pressure acceleration is applied.
 
+use crate::advection::DensityRate;
 use crate::iteration::{Relaxation, mean_positive};
 use rayon::prelude::*;
 use sph_core::{Neighborhood, Real, Vec3};
@@ -50,9 +51,9 @@ impl KappaOperator<'_> {
         out.par_iter_mut().enumerate().for_each(|(i, a)| {
             let ki = kappa[i];
             let mut fluid = Vec3::zeros();
-            for k in nb.fluid.range(i) {
-                let j = nb.fluid.indices[k] as usize;
-                fluid += nb.fluid.gradients[k] * (ki + kappa[j]);
+            let r = nb.fluid.range(i);
+            for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
+                fluid += g * (ki + kappa[j as usize]);
             }
             *a = -(fluid * v0 + bsums[i] * ki);
         });
@@ -66,12 +67,70 @@ impl KappaOperator<'_> {
         out.par_iter_mut().enumerate().for_each(|(i, o)| {
             let ai = accel[i];
             let mut fluid: Real = 0.0;
-            for k in nb.fluid.range(i) {
-                let j = nb.fluid.indices[k] as usize;
-                fluid += (ai - accel[j]).dot(&nb.fluid.gradients[k]);
+            let r = nb.fluid.range(i);
+            for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
+                fluid += (ai - accel[j as usize]).dot(g);
             }
             *o = v0 * fluid + ai.dot(&bsums[i]);
         });
+    }
+}
+
+/// The density solve's source `s_i = 1 - (rho_i / rho0 + dt D_i(v*))`, measured in the first
+/// evaluation's pass over the pairs instead of a pass of its own.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct DensitySource<'a> {
+    /// The density rate `D_i` of the predicted velocities `v*`.
+    pub rate: DensityRate<'a>,
+    /// The summation densities `rho_i` (kg/m^3).
+    pub densities: &'a [Real],
+    /// The rest density `rho0` (kg/m^3).
+    pub rest_density: Real,
+    /// The time step (s).
+    pub dt: Real,
+}
+
+impl KappaOperator<'_> {
+    /// [`KappaOperator::apply`], and in the same pass over the pairs the source of `src` into
+    /// `source` (the sums are those of [`DensityRate::at`], term for term).
+    pub fn apply_measuring_source(
+        &self,
+        accel: &[Vec3],
+        out: &mut [Real],
+        src: &DensitySource<'_>,
+        source: &mut [Real],
+    ) {
+        let nb = self.neighbors;
+        let bsums = self.boundary_sums;
+        let v0 = self.rest_volume;
+        let (v, vb, volumes) = (
+            src.rate.velocities,
+            src.rate.boundary_velocities,
+            src.rate.boundary_volumes,
+        );
+        let (rho, rho0, dt) = (src.densities, src.rest_density, src.dt);
+        out.par_iter_mut()
+            .zip(source.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (o, s))| {
+                let (ai, vi) = (accel[i], v[i]);
+                let mut fluid: Real = 0.0;
+                let mut fluid_rate: Real = 0.0;
+                let r = nb.fluid.range(i);
+                for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
+                    let j = j as usize;
+                    fluid += (ai - accel[j]).dot(g);
+                    fluid_rate += (vi - v[j]).dot(g);
+                }
+                let mut solid_rate: Real = 0.0;
+                let r = nb.boundary.range(i);
+                for (&b, g) in nb.boundary.indices[r.clone()].iter().zip(&nb.boundary.gradients[r]) {
+                    let b = b as usize;
+                    solid_rate += volumes[b] * (vi - vb[b]).dot(g);
+                }
+                *o = v0 * fluid + ai.dot(&bsums[i]);
+                *s = 1.0 - (rho[i] / rho0 + dt * (v0 * fluid_rate + solid_rate));
+            });
     }
 }
 
@@ -81,7 +140,9 @@ pub(crate) struct KappaSolve<'a> {
     /// The operator.
     pub op: KappaOperator<'a>,
     /// The right-hand side `s_i`.
-    pub source: &'a [Real],
+    pub source: &'a mut [Real],
+    /// When set, `source` is not yet filled: the first evaluation measures it (and clears this).
+    pub pending_source: Option<DensitySource<'a>>,
     /// The DFSPH factors `f_i`.
     pub factors: &'a [Real],
     /// `dt^2` (density solve) or `dt` (divergence solve).
@@ -99,14 +160,19 @@ pub(crate) struct KappaSolve<'a> {
 impl Relaxation for KappaSolve<'_> {
     fn evaluate(&mut self) -> f64 {
         self.op.pressure_accelerations(self.kappa, self.accel);
-        self.op.apply(self.accel, self.a_kappa);
-        let (tau, a_kappa, source) = (self.tau, &*self.a_kappa, self.source);
+        match self.pending_source.take() {
+            Some(src) => self
+                .op
+                .apply_measuring_source(self.accel, self.a_kappa, &src, self.source),
+            None => self.op.apply(self.accel, self.a_kappa),
+        }
+        let (tau, a_kappa, source) = (self.tau, &*self.a_kappa, &*self.source);
         mean_positive(a_kappa.len(), |i| tau * a_kappa[i] - source[i])
     }
 
     fn update(&mut self) {
         let (tau, omega) = (self.tau, self.relaxation);
-        let (a_kappa, source, factors) = (&*self.a_kappa, self.source, self.factors);
+        let (a_kappa, source, factors) = (&*self.a_kappa, &*self.source, self.factors);
         self.kappa.par_iter_mut().enumerate().for_each(|(i, k)| {
             let residual = source[i] - tau * a_kappa[i];
             *k = (*k - omega * residual * factors[i] / tau).max(0.0);

@@ -3,7 +3,8 @@
 //!
 //! Per step, each stage in its own file:
 //! - `prepare`: the factors `f_i = 1 / (|sum_j V0 ∇W_ij + sum_b V_b ∇W_ib|^2 + sum_j |V0 ∇W_ij|^2)`
-//!   (`compute_factors` in `dfsph/factors.rs`; Eq. 11 of the 2017 paper);
+//!   (`compute_factors_and_rates` in `dfsph/factors.rs`; Eq. 11 of the 2017 paper), and in the
+//!   same pass over the pairs the density rate of `u(n)`, the divergence source;
 //! - `correct_divergence`: the divergence solve on `u(n)` (`divergence_solve` in
 //!   `dfsph/divergence_solve.rs`; Algorithm 2): source the positive part of the density rate,
 //!   none for particles with fewer than 20 neighbours, tolerance
@@ -150,6 +151,9 @@ pub(crate) struct DfsphScratch {
     pub factors: Vec<Real>,
     /// `sum_b V_b grad W_ib` of this step (1/m), constant through both solves.
     pub boundary_sums: Vec<Vec3>,
+    /// The density rate of `u(n)` (1/s), measured in the pass of the factors: the divergence
+    /// source.
+    pub rates: Vec<Real>,
     /// The right-hand side of the running solve.
     pub source: Vec<Real>,
     /// The unknowns of the running solve.
@@ -223,12 +227,15 @@ impl PressureSolver for DfsphSolver {
         let n = ctx.fluid.len();
         self.scratch.factors.resize(n, 0.0);
         self.scratch.boundary_sums.resize(n, Vec3::zeros());
-        factors::compute_factors(
+        self.scratch.rates.resize(n, 0.0);
+        factors::compute_factors_and_rates(
             ctx.neighbors,
-            &ctx.boundary.volumes,
+            ctx.boundary,
+            &ctx.fluid.velocities,
             ctx.fluid.rest_volume(),
             &mut self.scratch.factors,
             &mut self.scratch.boundary_sums,
+            &mut self.scratch.rates,
         );
         Ok(())
     }
