@@ -2,6 +2,7 @@
 //! its reference; writes `target/validation/report.md`, a CSV and a PNG plot per case, and
 //! exits non-zero when a case misses its bound.
 
+use sph_scenes::builtin::hydrostatic_tank;
 use sph_scenes::plot::line_plot;
 use sph_scenes::validation::dam_break::run_dam_break;
 use sph_scenes::validation::hydrostatic::run_hydrostatic;
@@ -120,6 +121,12 @@ fn run_in_pool(args: &ValidateArgs) -> Result<bool, SceneError> {
             conv.checks.push(Check::report("pressure error at r", coarse_error));
             conv.checks
                 .push(Check::report("pressure error at r / 2", fine.pressure_error));
+            let coarse_radius = hydrostatic_tank().particle_radius_m as f64;
+            conv.csv = format!(
+                "particle_radius_m,pressure_relative_rms_error\n{coarse_radius:.6},{coarse_error:.6}\n{:.6},{:.6}\n",
+                0.5 * coarse_radius,
+                fine.pressure_error
+            );
             let ok = fine.pressure_error < coarse_error || fine.pressure_error < 0.01;
             conv.checks.push(Check::at_most(
                 "error grew under refinement and is above 1 %",

@@ -18,6 +18,10 @@ pub struct Fluid {
     pub accelerations: Vec<Vec3>,
     /// Densities rho_i (kg/m^3), current for `positions`.
     pub densities: Vec<Real>,
+    /// Volumes V_i = m / rho_i (m^3), set with the densities by
+    /// [`crate::operators::compute_densities`]: the operators read `V_j` once per pair, and a
+    /// division per pair is what they would otherwise spend most on.
+    pub volumes: Vec<Real>,
     /// Stable particle ids: identity across reorders and removals.
     pub ids: Vec<u32>,
     /// Curl of the velocity at the end of the last step (1/s); what `vorticity_mean` averages
@@ -48,6 +52,7 @@ impl Fluid {
             velocities: Vec::new(),
             accelerations: Vec::new(),
             densities: Vec::new(),
+            volumes: Vec::new(),
             ids: Vec::new(),
             vorticity: Vec::new(),
             fields: FieldStore::default(),
@@ -67,6 +72,7 @@ impl Fluid {
         self.velocities.push(velocity);
         self.accelerations.push(Vec3::zeros());
         self.densities.push(self.rest_density_kg_m3);
+        self.volumes.push(self.particle_mass_kg / self.rest_density_kg_m3);
         self.vorticity.push(Vec3::zeros());
         self.ids.push(self.next_id);
         self.next_id += 1;
@@ -118,7 +124,7 @@ impl Fluid {
     /// The current volume V_i = m / rho_i (m^3).
     #[inline]
     pub fn volume(&self, i: usize) -> Real {
-        self.particle_mass_kg / self.densities[i]
+        self.volumes[i]
     }
 
     /// Registers (or finds) a scalar per-particle field that follows reorders and removals.
@@ -142,6 +148,7 @@ impl Fluid {
         permute_into(&mut self.accelerations, perm, &mut self.vec_scratch);
         permute_into(&mut self.vorticity, perm, &mut self.vec_scratch);
         permute_into(&mut self.densities, perm, &mut self.real_scratch);
+        permute_into(&mut self.volumes, perm, &mut self.real_scratch);
         permute_into(&mut self.ids, perm, &mut self.id_scratch);
         self.fields.permute(perm);
     }
@@ -154,6 +161,7 @@ impl Fluid {
         retain_flags(&mut self.accelerations, keep);
         retain_flags(&mut self.vorticity, keep);
         retain_flags(&mut self.densities, keep);
+        retain_flags(&mut self.volumes, keep);
         retain_flags(&mut self.ids, keep);
         self.fields.retain(keep);
     }

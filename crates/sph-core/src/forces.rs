@@ -19,10 +19,9 @@ pub fn set_non_pressure_accelerations(
     viscosity_m2_s: Real,
     boundary_viscosity_m2_s: Real,
 ) {
-    let m = fluid.particle_mass();
     let rho0 = fluid.rest_density();
     let eps2 = 0.01 * support_radius_m * support_radius_m;
-    let (x, v, rho) = (&fluid.positions, &fluid.velocities, &fluid.densities);
+    let (x, v, rho, vol) = (&fluid.positions, &fluid.velocities, &fluid.densities, &fluid.volumes);
     let (xb, vb, volb) = (&boundary.positions, &boundary.velocities, &boundary.volumes);
     fluid.accelerations.par_iter_mut().enumerate().for_each(|(i, a)| {
         let mut acc = gravity_m_s2;
@@ -32,7 +31,7 @@ pub fn set_non_pressure_accelerations(
                 let j = nb.fluid.indices[k] as usize;
                 let xij = x[i] - x[j];
                 let vij = v[i] - v[j];
-                lap += nb.fluid.gradients[k] * ((m / rho[j]) * vij.dot(&xij) / (xij.norm_squared() + eps2));
+                lap += nb.fluid.gradients[k] * (vol[j] * vij.dot(&xij) / (xij.norm_squared() + eps2));
             }
             acc += lap * (LAPLACIAN_FACTOR * viscosity_m2_s);
         }

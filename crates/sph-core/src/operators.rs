@@ -35,18 +35,26 @@ pub fn compute_densities(fluid: &mut Fluid, boundary: &Boundary, nb: &Neighborho
     let m = fluid.particle_mass();
     let rho0 = fluid.rest_density();
     let volumes = &boundary.volumes;
-    fluid.densities.par_iter_mut().enumerate().for_each(|(i, rho)| {
-        let mut sum_f: Real = 0.0;
-        for &w in &nb.fluid.kernel[nb.fluid.range(i)] {
-            sum_f += w;
-        }
-        let mut sum_b: Real = 0.0;
-        let r = nb.boundary.range(i);
-        for (&b, &w) in nb.boundary.indices[r.clone()].iter().zip(&nb.boundary.kernel[r]) {
-            sum_b += volumes[b as usize] * w;
-        }
-        *rho = m * (w_zero + sum_f) + rho0 * sum_b;
-    });
+    fluid.volumes.resize(fluid.densities.len(), 0.0);
+    let volumes_out = &mut fluid.volumes;
+    fluid
+        .densities
+        .par_iter_mut()
+        .zip(volumes_out.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, (rho, vol))| {
+            let mut sum_f: Real = 0.0;
+            for &w in &nb.fluid.kernel[nb.fluid.range(i)] {
+                sum_f += w;
+            }
+            let mut sum_b: Real = 0.0;
+            let r = nb.boundary.range(i);
+            for (&b, &w) in nb.boundary.indices[r.clone()].iter().zip(&nb.boundary.kernel[r]) {
+                sum_b += volumes[b as usize] * w;
+            }
+            *rho = m * (w_zero + sum_f) + rho0 * sum_b;
+            *vol = m / *rho;
+        });
 }
 
 /// Divergence `(div A)_i = -sum_j V_j (A_i - A_j) . grad W_ij` (positive when expanding),
@@ -58,14 +66,13 @@ pub fn divergence(
     boundary: Option<BoundaryField<'_>>,
     out: &mut [Real],
 ) {
-    let m = fluid.particle_mass();
-    let rho = &fluid.densities;
+    let vol = &fluid.volumes;
     out.par_iter_mut().enumerate().for_each(|(i, o)| {
         let ai = field[i];
         let mut s: Real = 0.0;
         for k in nb.fluid.range(i) {
             let j = nb.fluid.indices[k] as usize;
-            s -= (m / rho[j]) * (ai - field[j]).dot(&nb.fluid.gradients[k]);
+            s -= vol[j] * (ai - field[j]).dot(&nb.fluid.gradients[k]);
         }
         if let Some(bf) = boundary {
             for k in nb.boundary.range(i) {
@@ -81,10 +88,9 @@ pub fn divergence(
 /// approximates **+curl A** (methods.md section 0; the negative of Eq. (21) read literally).
 /// With boundary values, `+ sum_b V_b (A_i - A_b) x grad W_ib`.
 pub fn curl(fluid: &Fluid, nb: &Neighborhood, field: &[Vec3], boundary: Option<BoundaryField<'_>>, out: &mut [Vec3]) {
-    let m = fluid.particle_mass();
-    let rho = &fluid.densities;
+    let vol = &fluid.volumes;
     out.par_iter_mut().enumerate().for_each(|(i, o)| {
-        *o = curl_at(i, m, rho, nb, field, boundary);
+        *o = curl_at(i, vol, nb, field, boundary);
     });
 }
 
@@ -92,8 +98,7 @@ pub fn curl(fluid: &Fluid, nb: &Neighborhood, field: &[Vec3], boundary: Option<B
 #[inline]
 pub fn curl_at(
     i: usize,
-    mass: Real,
-    densities: &[Real],
+    volumes: &[Real],
     nb: &Neighborhood,
     field: &[Vec3],
     boundary: Option<BoundaryField<'_>>,
@@ -102,7 +107,7 @@ pub fn curl_at(
     let mut s = Vec3::zeros();
     for k in nb.fluid.range(i) {
         let j = nb.fluid.indices[k] as usize;
-        s += (ai - field[j]).cross(&nb.fluid.gradients[k]) * (mass / densities[j]);
+        s += (ai - field[j]).cross(&nb.fluid.gradients[k]) * volumes[j];
     }
     if let Some(bf) = boundary {
         for k in nb.boundary.range(i) {
@@ -122,14 +127,13 @@ pub fn gradient(
     boundary: Option<BoundaryField<'_>>,
     out: &mut [Mat3],
 ) {
-    let m = fluid.particle_mass();
-    let rho = &fluid.densities;
+    let vol = &fluid.volumes;
     out.par_iter_mut().enumerate().for_each(|(i, o)| {
         let ai = field[i];
         let mut s = Mat3::zeros();
         for k in nb.fluid.range(i) {
             let j = nb.fluid.indices[k] as usize;
-            s += (field[j] - ai) * nb.fluid.gradients[k].transpose() * (m / rho[j]);
+            s += (field[j] - ai) * nb.fluid.gradients[k].transpose() * vol[j];
         }
         if let Some(bf) = boundary {
             for k in nb.boundary.range(i) {
@@ -150,8 +154,7 @@ pub fn gradient(
 /// reads up to 30 % low (the lattice's fourth moments are not isotropic), and the `0.01 h^2`
 /// regularisation keeps a few percent of bias under refinement.
 pub fn laplacian(fluid: &Fluid, nb: &Neighborhood, field: &[Vec3], support_radius_m: Real, out: &mut [Vec3]) {
-    let m = fluid.particle_mass();
-    let rho = &fluid.densities;
+    let vol = &fluid.volumes;
     let x = &fluid.positions;
     let eps2 = 0.01 * support_radius_m * support_radius_m;
     out.par_iter_mut().enumerate().for_each(|(i, o)| {
@@ -160,7 +163,7 @@ pub fn laplacian(fluid: &Fluid, nb: &Neighborhood, field: &[Vec3], support_radiu
             let j = nb.fluid.indices[k] as usize;
             let xij = x[i] - x[j];
             let aij = field[i] - field[j];
-            s += nb.fluid.gradients[k] * ((m / rho[j]) * aij.dot(&xij) / (xij.norm_squared() + eps2));
+            s += nb.fluid.gradients[k] * (vol[j] * aij.dot(&xij) / (xij.norm_squared() + eps2));
         }
         *o = s * LAPLACIAN_FACTOR;
     });

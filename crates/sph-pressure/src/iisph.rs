@@ -110,6 +110,12 @@ struct IisphScratch {
     p_hat: Vec<Real>,
     /// `s_i = sum_j d_ij p_j` (m/s^2).
     s: Vec<Vec3>,
+    /// `p_hat_i / rho_hat_i^2`, kept with `p_hat` (m^2/s^2).
+    scaled_p: Vec<Real>,
+    /// `d_ii p_hat_i + s_i`, the pressure acceleration of the current iterate (m/s^2).
+    accel: Vec<Vec3>,
+    /// `sum_j |∇W_ij|^2` (1/m^8).
+    grad_sq: Vec<Real>,
     /// `sigma_i` (1/s^2).
     sigma: Vec<Real>,
 }
@@ -122,6 +128,9 @@ impl IisphScratch {
         self.rho_adv.resize(n, 0.0);
         self.p_hat.resize(n, 0.0);
         self.s.resize(n, Vec3::zeros());
+        self.scaled_p.resize(n, 0.0);
+        self.accel.resize(n, Vec3::zeros());
+        self.grad_sq.resize(n, 0.0);
         self.sigma.resize(n, 0.0);
     }
 }
@@ -167,8 +176,11 @@ struct IisphSolve<'a> {
     d_ii: &'a [Vec3],
     a_ii: &'a [Real],
     rho_adv: &'a [Real],
+    grad_sq: &'a [Real],
     p_hat: &'a mut [Real],
+    scaled_p: &'a mut [Real],
     s: &'a mut [Vec3],
+    accel: &'a mut [Vec3],
     sigma: &'a mut [Real],
 }
 
@@ -176,34 +188,40 @@ impl Relaxation for IisphSolve<'_> {
     fn evaluate(&mut self) -> f64 {
         let nb = self.nb;
         let (v0, volb) = (self.rest_volume, self.boundary_volumes);
-        let (inv, d_ii) = (self.inv_rho_hat2, self.d_ii);
-        // Sweep (a): s_i = sum_j d_ij p_j.
-        let p_hat = &*self.p_hat;
-        self.s.par_iter_mut().enumerate().for_each(|(i, s)| {
-            let mut sum = Vec3::zeros();
-            for k in nb.fluid.range(i) {
-                let j = nb.fluid.indices[k] as usize;
-                sum += nb.fluid.gradients[k] * (inv[j] * p_hat[j]);
-            }
-            *s = -sum * v0;
-        });
-        // Sweep (b): sigma_i, the off-diagonal part of (A p)_i.
-        let s = &*self.s;
+        let (inv, d_ii, grad_sq) = (self.inv_rho_hat2, self.d_ii, self.grad_sq);
+        // Sweep (a): s_i = sum_j d_ij p_j = -V0 sum_j (p_j / rho_hat_j^2) ∇W_ij, and with it the
+        // acceleration of the iterate, d_ii p_i + s_i.
+        let (p_hat, scaled_p) = (&*self.p_hat, &*self.scaled_p);
+        self.s
+            .par_iter_mut()
+            .zip(self.accel.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (s, a))| {
+                let mut sum = Vec3::zeros();
+                let r = nb.fluid.range(i);
+                for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
+                    sum += g * scaled_p[j as usize];
+                }
+                *s = -sum * v0;
+                *a = d_ii[i] * p_hat[i] + *s;
+            });
+        // Sweep (b): sigma_i, the off-diagonal part of (A p)_i:
+        //   sum_j V0 (s_i - d_jj p_j - (s_j - d_ji p_i)) . ∇W_ij + sum_b V_b s_i . ∇W_ib
+        // = V0 (sum_j (s_i - a_j) . ∇W_ij + V0 p_i / rho_hat_i^2 sum_j |∇W_ij|^2) + ...,
+        // with d_ji = V0 / rho_hat_i^2 ∇W_ij: one gathered vector per pair instead of three.
+        let (s, accel) = (&*self.s, &*self.accel);
         self.sigma.par_iter_mut().enumerate().for_each(|(i, sigma)| {
             let si = s[i];
-            let d_ji_scale = v0 * inv[i] * p_hat[i];
             let mut fluid: Real = 0.0;
-            for k in nb.fluid.range(i) {
-                let j = nb.fluid.indices[k] as usize;
-                let g = nb.fluid.gradients[k];
-                // s_j - d_ji p_i: j's acceleration from every pressure but i's.
-                let sj_without_i = s[j] - g * d_ji_scale;
-                fluid += (si - d_ii[j] * p_hat[j] - sj_without_i).dot(&g);
+            let r = nb.fluid.range(i);
+            for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
+                fluid += (si - accel[j as usize]).dot(g);
             }
+            fluid += v0 * inv[i] * p_hat[i] * grad_sq[i];
             let mut solid: Real = 0.0;
-            for k in nb.boundary.range(i) {
-                let b = nb.boundary.indices[k] as usize;
-                solid += volb[b] * si.dot(&nb.boundary.gradients[k]);
+            let r = nb.boundary.range(i);
+            for (&b, g) in nb.boundary.indices[r.clone()].iter().zip(&nb.boundary.gradients[r]) {
+                solid += volb[b as usize] * si.dot(g);
             }
             *sigma = v0 * fluid + solid;
         });
@@ -216,14 +234,20 @@ impl Relaxation for IisphSolve<'_> {
     fn update(&mut self) {
         let (dt2, omega) = (self.dt2, self.omega);
         let (a_ii, sigma, rho_adv) = (self.a_ii, &*self.sigma, self.rho_adv);
-        self.p_hat.par_iter_mut().enumerate().for_each(|(i, p)| {
-            let denominator = a_ii[i] * dt2;
-            *p = if denominator.abs() > MIN_DIAGONAL {
-                ((1.0 - omega) * *p + omega * (1.0 - rho_adv[i] - dt2 * sigma[i]) / denominator).max(0.0)
-            } else {
-                0.0
-            };
-        });
+        let inv = self.inv_rho_hat2;
+        self.p_hat
+            .par_iter_mut()
+            .zip(self.scaled_p.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (p, scaled))| {
+                let denominator = a_ii[i] * dt2;
+                *p = if denominator.abs() > MIN_DIAGONAL {
+                    ((1.0 - omega) * *p + omega * (1.0 - rho_adv[i] - dt2 * sigma[i]) / denominator).max(0.0)
+                } else {
+                    0.0
+                };
+                *scaled = inv[i] * *p;
+            });
     }
 }
 
@@ -265,8 +289,9 @@ impl PressureSolver for IisphSolver {
             .zip(sc.d_ii.par_iter_mut())
             .zip(sc.a_ii.par_iter_mut())
             .zip(sc.rho_adv.par_iter_mut())
+            .zip(sc.grad_sq.par_iter_mut())
             .enumerate()
-            .for_each(|(i, (((inv, d), a), adv))| {
+            .for_each(|(i, ((((inv, d), a), adv), gsq))| {
                 let rho_hat = rho[i] / rho0;
                 *inv = 1.0 / (rho_hat * rho_hat);
                 let mut sum_fluid = Vec3::zeros();
@@ -286,15 +311,22 @@ impl PressureSolver for IisphSolver {
                 // sum_j V0 (d_ii - d_ji) . ∇W_ij + sum_b V_b d_ii . ∇W_ib
                 //   = d_ii . (sum_j V0 ∇W_ij + sum_b V_b ∇W_ib) - V0^2 / rho_hat_i^2 sum_j |∇W_ij|^2.
                 *a = d.dot(&grad_sum) - v0 * v0 * *inv * sum_sq;
+                *gsq = sum_sq;
                 *adv = rho_hat + dt * rate.at(i);
             });
 
         let warm = self.params.warm_start_fraction / rho0;
         let stored = ctx.fluid.fields.scalar(pressure);
+        let inv = &sc.inv_rho_hat2;
         sc.p_hat
             .par_iter_mut()
+            .zip(sc.scaled_p.par_iter_mut())
             .zip(stored.par_iter())
-            .for_each(|(p, &s)| *p = warm * s);
+            .enumerate()
+            .for_each(|(i, ((p, scaled), &s))| {
+                *p = warm * s;
+                *scaled = inv[i] * *p;
+            });
 
         let mut solve = IisphSolve {
             nb,
@@ -306,8 +338,11 @@ impl PressureSolver for IisphSolver {
             d_ii: &sc.d_ii,
             a_ii: &sc.a_ii,
             rho_adv: &sc.rho_adv,
+            grad_sq: &sc.grad_sq,
             p_hat: &mut sc.p_hat,
+            scaled_p: &mut sc.scaled_p,
             s: &mut sc.s,
+            accel: &mut sc.accel,
             sigma: &mut sc.sigma,
         };
         let rule = StopRule {
@@ -317,13 +352,13 @@ impl PressureSolver for IisphSolver {
         };
         let outcome = iterate(rule, &mut solve);
 
-        // The last evaluation's s belongs to the final p_hat: a_i = d_ii p_hat_i + s_i.
-        let (d_ii, s, p_hat) = (&sc.d_ii, &sc.s, &sc.p_hat);
+        // The last evaluation's acceleration belongs to the final p_hat: a_i = d_ii p_hat_i + s_i.
+        let (accel, p_hat) = (&sc.accel, &sc.p_hat);
         ctx.fluid
             .velocities
             .par_iter_mut()
-            .enumerate()
-            .for_each(|(i, v)| *v += (d_ii[i] * p_hat[i] + s[i]) * dt);
+            .zip(accel.par_iter())
+            .for_each(|(v, a)| *v += a * dt);
         ctx.fluid
             .fields
             .scalar_mut(pressure)

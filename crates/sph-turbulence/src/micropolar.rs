@@ -148,7 +148,7 @@ impl TurbulenceModel for MicropolarModel {
                 }
                 let inv_rho = 1.0 / rho[i];
                 *a += (curl_w + curl_w_b) * (nu_t * inv_rho);
-                let curl_v = curl_at(i, m, rho, nb, v, None) + curl_v_b * inv_rho;
+                let curl_v = curl_at(i, &fluid.volumes, nb, v, None) + curl_v_b * inv_rho;
                 *rate = (curl_v - wi * 2.0) * (inv_theta * nu_t);
                 *smooth = spread * (-inv_theta * zeta);
             });
