@@ -85,18 +85,25 @@ pub fn hydrostatic_tank() -> Scene {
 
 /// The collapse of a square water column, Martin and Moyce (1952), n^2 = 1, a = 2.25 in:
 /// column a x a against the back wall at x = 0, `across` particles across it (volume
-/// matched, so the column holds the experiment's water), a thin tank (a / 5 deep) so that the
-/// flow is nearly 2D, and a floor 8 a long; 0.26 s is T = 3.4, past the last measured front.
+/// matched, so the column holds the experiment's water), a thin tank (a / 5 deep at every
+/// resolution) so that the flow is nearly 2D, and a floor 8 a long; 0.26 s is T = 3.4, past the last measured front.
 ///
 /// Wall friction: boundary viscosity 2e-5 m^2/s, twice the fluid's 1e-5 m^2/s, chosen once at
-/// 40 across against the experiment. Free-slip walls give the inviscid (Ritter) front,
+/// 40 across against the experiment; both scale with the spacing (halved at 80 across), so that
+/// the wall stress they exert does not depend on the resolution. Free-slip walls give the inviscid (Ritter) front,
 /// dZ/dT = 1.9 against the measured 1.41; 4e-5 m^2/s holds the water back at the back wall
 /// (H 0.10 above the measurement at tau = 2.15); 1e-4 m^2/s slows the front to 1.20.
 pub fn martin_moyce_dam_break(across: usize) -> Scene {
     let a = MARTIN_MOYCE_COLUMN_M;
     let spacing = a / across as Real;
     let radius = spacing / (2.0 * (0.8 as Real).cbrt());
-    let depth = 8.0 * spacing;
+    // The tank's thickness is physical (a / 5, 8 spacings at 40 across): a refined run is the
+    // same experiment, with the same side-wall friction per volume of water.
+    let depth = (a / 5.0 / spacing).round().max(4.0) * spacing;
+    // The viscosities are numerical ones (methods.md: of the form alpha h v), so they scale with
+    // the spacing: the wall friction of the boundary term, about rho nu_b v / h per wall area,
+    // is then the same at every resolution.
+    let resolution_scale = MARTIN_MOYCE_PARTICLES_ACROSS as Real / across as Real;
     Scene {
         version: SCENE_FORMAT_VERSION,
         name: "dam-break".into(),
@@ -128,8 +135,8 @@ pub fn martin_moyce_dam_break(across: usize) -> Scene {
         pressure: MethodSpec::named("dfsph"),
         turbulence: MethodSpec::named("none"),
         viscosity: Viscosity {
-            kinematic_m2_s: 1.0e-5,
-            boundary_m2_s: 2.0e-5,
+            kinematic_m2_s: 1.0e-5 * resolution_scale,
+            boundary_m2_s: 2.0e-5 * resolution_scale,
         },
         time_step: TimeStep {
             // 5 ms is a step for metre-sized scenes; Froude scaling to this 5.7 cm column
