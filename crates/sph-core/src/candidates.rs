@@ -44,15 +44,6 @@ impl CandidateBlock {
         self.z.clear();
     }
 
-    /// Appends candidate `j` at position `p`.
-    #[inline]
-    pub fn push(&mut self, j: u32, p: &Vec3) {
-        self.index.push(j);
-        self.x.push(p.x);
-        self.y.push(p.y);
-        self.z.push(p.z);
-    }
-
     /// Appends the candidates `row`, at their positions in `points`.
     #[inline]
     pub fn extend_from_row(&mut self, row: &[u32], points: &[Vec3]) {
@@ -201,10 +192,11 @@ mod tests {
         let mut block = CandidateBlock::default();
         for n in [0usize, 1, 7, 8, 9, 63, 270] {
             block.clear();
-            for j in 0..n {
-                let p = Vec3::new(rng.random::<Real>(), rng.random::<Real>(), rng.random::<Real>());
-                block.push(j as u32 * 3, &p);
-            }
+            let points: Vec<Vec3> = (0..3 * n)
+                .map(|_| Vec3::new(rng.random::<Real>(), rng.random::<Real>(), rng.random::<Real>()))
+                .collect();
+            let row: Vec<u32> = (0..n as u32).map(|j| 3 * j).collect();
+            block.extend_from_row(&row, &points);
             block.seal();
             let xi = Vec3::new(0.5, 0.5, 0.5);
             let own = if n > 2 { 6 } else { u32::MAX };

@@ -44,13 +44,22 @@ impl<'a> DensityRate<'a> {
         for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
             fluid += (vi - v[j as usize]).dot(g);
         }
+        self.rest_volume * fluid + self.boundary_term(i)
+    }
+
+    /// The boundary part of [`DensityRate::at`], `sum_b V_b (v_i - v_b) . ∇W_ib` (1/s): the
+    /// solves that measure the fluid part inside a pass of their own add this.
+    #[inline]
+    pub fn boundary_term(&self, i: usize) -> Real {
+        let nb = self.neighbors;
+        let vi = self.velocities[i];
         let mut solid: Real = 0.0;
         let r = nb.boundary.range(i);
         for (&b, g) in nb.boundary.indices[r.clone()].iter().zip(&nb.boundary.gradients[r]) {
             let b = b as usize;
             solid += self.boundary_volumes[b] * (vi - self.boundary_velocities[b]).dot(g);
         }
-        self.rest_volume * fluid + solid
+        solid
     }
 }
 

@@ -46,7 +46,7 @@ pub(crate) fn divergence_solve(
     let nb = ctx.neighbors;
 
     // The density rate of u(n) was measured in `prepare`, in the pass of the factors, on
-    // these same velocities (the step runs `prepare` and then this solve, with nothing between).
+    // these same velocities (`correct_divergence` reruns `prepare` when it was not).
     let min_neighbors = params.divergence_min_neighbors as usize;
     let rates = &scratch.rates;
     scratch.source.par_iter_mut().enumerate().for_each(|(i, s)| {

@@ -1,7 +1,8 @@
 //! The DFSPH factor (Bender and Koschier 2017, Eq. 11; methods.md section 6).
 
+use crate::advection::DensityRate;
 use rayon::prelude::*;
-use sph_core::{Boundary, Neighborhood, Real, Vec3};
+use sph_core::{Real, Vec3};
 
 /// A denominator at or below this (1/m^2) gives a zero factor: the particle has (nearly) no
 /// neighbours and takes no pressure (methods.md section 6).
@@ -14,24 +15,22 @@ pub(crate) const MIN_FACTOR_DENOMINATOR: Real = 1.0e-5;
 ///
 /// In the same pass over the pairs (the pair lists are the step's largest memory stream, so
 /// one pass instead of two), `sum_b V_b ∇W_ib` goes to `boundary_sums` and the density rate
-/// `D_i = sum_j V0 (v_i - v_j) . ∇W_ij + sum_b V_b (v_i - v_b) . ∇W_ib` of `velocities` (1/s,
-/// [`crate::advection::DensityRate::at`]) to `rates`: the divergence solve's source.
+/// `D_i = sum_j V0 (v_i - v_j) . ∇W_ij + sum_b V_b (v_i - v_b) . ∇W_ib` of `rate`'s velocities
+/// (1/s, [`DensityRate::at`]) to `rates`: the divergence solve's source. `rate` also gives the
+/// pair lists, the Akinci volumes and the rest volume.
 pub(crate) fn compute_factors_and_rates(
-    neighbors: &Neighborhood,
-    boundary: &Boundary,
-    velocities: &[Vec3],
-    rest_volume: Real,
+    rate: &DensityRate<'_>,
     out: &mut [Real],
     boundary_sums: &mut [Vec3],
     rates: &mut [Real],
 ) {
-    let nb = neighbors;
-    let (volumes, vb) = (&boundary.volumes, &boundary.velocities);
+    let (nb, velocities, volumes) = (rate.neighbors, rate.velocities, rate.boundary_volumes);
+    let rest_volume = rate.rest_volume;
     out.par_iter_mut()
         .zip(boundary_sums.par_iter_mut())
         .zip(rates.par_iter_mut())
         .enumerate()
-        .for_each(|(i, ((f, bsum), rate))| {
+        .for_each(|(i, ((f, bsum), rate_i))| {
             let vi = velocities[i];
             let mut sum = Vec3::zeros();
             let mut sum_sq: Real = 0.0;
@@ -44,15 +43,12 @@ pub(crate) fn compute_factors_and_rates(
                 fluid_rate += (vi - velocities[j as usize]).dot(g);
             }
             let mut solid = Vec3::zeros();
-            let mut solid_rate: Real = 0.0;
             let r = nb.boundary.range(i);
             for (&b, g) in nb.boundary.indices[r.clone()].iter().zip(&nb.boundary.gradients[r]) {
-                let b = b as usize;
-                solid += g * volumes[b];
-                solid_rate += volumes[b] * (vi - vb[b]).dot(g);
+                solid += g * volumes[b as usize];
             }
             *bsum = solid;
-            *rate = rest_volume * fluid_rate + solid_rate;
+            *rate_i = rest_volume * fluid_rate + rate.boundary_term(i);
             sum += solid;
             let denominator = sum.norm_squared() + sum_sq;
             *f = if denominator > MIN_FACTOR_DENOMINATOR {

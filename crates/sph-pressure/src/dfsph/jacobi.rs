@@ -103,11 +103,7 @@ impl KappaOperator<'_> {
         let nb = self.neighbors;
         let bsums = self.boundary_sums;
         let v0 = self.rest_volume;
-        let (v, vb, volumes) = (
-            src.rate.velocities,
-            src.rate.boundary_velocities,
-            src.rate.boundary_volumes,
-        );
+        let v = src.rate.velocities;
         let (rho, rho0, dt) = (src.densities, src.rest_density, src.dt);
         out.par_iter_mut()
             .zip(source.par_iter_mut())
@@ -122,14 +118,8 @@ impl KappaOperator<'_> {
                     fluid += (ai - accel[j]).dot(g);
                     fluid_rate += (vi - v[j]).dot(g);
                 }
-                let mut solid_rate: Real = 0.0;
-                let r = nb.boundary.range(i);
-                for (&b, g) in nb.boundary.indices[r.clone()].iter().zip(&nb.boundary.gradients[r]) {
-                    let b = b as usize;
-                    solid_rate += volumes[b] * (vi - vb[b]).dot(g);
-                }
                 *o = v0 * fluid + ai.dot(&bsums[i]);
-                *s = 1.0 - (rho[i] / rho0 + dt * (v0 * fluid_rate + solid_rate));
+                *s = 1.0 - (rho[i] / rho0 + dt * (v0 * fluid_rate + src.rate.boundary_term(i)));
             });
     }
 }

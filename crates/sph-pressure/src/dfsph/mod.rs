@@ -35,6 +35,7 @@ mod factors;
 mod jacobi;
 
 use crate::PRESSURE_FIELD;
+use crate::advection::DensityRate;
 use crate::validate;
 use serde::{Deserialize, Serialize};
 use sph_core::{FieldId, Fluid, InitContext, PressureSolver, Real, SimError, SolveReport, StepContext, Vec3};
@@ -183,6 +184,9 @@ pub struct DfsphSolver {
     divergence_dt_s: Real,
     /// Whether the divergence solve ran in the current step.
     divergence_ran: bool,
+    /// Whether `scratch.rates` is the density rate of the current velocities: set by
+    /// `prepare`, spent by the divergence solve (which otherwise runs `prepare` itself).
+    rates_fresh: bool,
 }
 
 impl DfsphSolver {
@@ -220,7 +224,8 @@ impl PressureSolver for DfsphSolver {
         Ok(())
     }
 
-    /// The DFSPH factors on the current positions (`dfsph/factors.rs`).
+    /// The DFSPH factors on the current positions and the density rate of the current
+    /// velocities, the divergence source (`dfsph/factors.rs`).
     fn prepare(&mut self, ctx: &mut StepContext<'_>) -> Result<(), SimError> {
         self.fields(ctx.fluid);
         self.divergence_ran = false;
@@ -228,15 +233,19 @@ impl PressureSolver for DfsphSolver {
         self.scratch.factors.resize(n, 0.0);
         self.scratch.boundary_sums.resize(n, Vec3::zeros());
         self.scratch.rates.resize(n, 0.0);
-        factors::compute_factors_and_rates(
+        let rate = DensityRate::new(
             ctx.neighbors,
-            ctx.boundary,
             &ctx.fluid.velocities,
+            ctx.boundary,
             ctx.fluid.rest_volume(),
+        );
+        factors::compute_factors_and_rates(
+            &rate,
             &mut self.scratch.factors,
             &mut self.scratch.boundary_sums,
             &mut self.scratch.rates,
         );
+        self.rates_fresh = true;
         Ok(())
     }
 
@@ -247,11 +256,12 @@ impl PressureSolver for DfsphSolver {
             return Ok(SolveReport::none());
         }
         let fields = self.fields(ctx.fluid);
-        if self.scratch.factors.len() != ctx.fluid.len() {
+        if !self.rates_fresh || self.scratch.factors.len() != ctx.fluid.len() {
             self.prepare(ctx)?;
         }
         let report =
             divergence_solve::divergence_solve(ctx, &self.params, fields, &mut self.scratch, self.divergence_dt_s);
+        self.rates_fresh = false;
         self.divergence_dt_s = ctx.dt;
         self.divergence_ran = true;
         Ok(report)
