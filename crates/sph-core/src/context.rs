@@ -4,6 +4,7 @@ use crate::boundary::Boundary;
 use crate::fluid::Fluid;
 use crate::kernel::CubicSpline;
 use crate::neighbors::Neighborhood;
+use crate::pair_sums::PairSums;
 use crate::real::{Real, Vec3};
 
 /// The state handed to [`crate::PressureSolver`] and [`crate::TurbulenceModel`] during a step.
@@ -21,6 +22,10 @@ pub struct StepContext<'a> {
     pub neighbors: &'a Neighborhood,
     /// The kernel.
     pub kernel: &'a CubicSpline,
+    /// The [`PairSums`] of the state the step starts from (the pair lists and `u(n)`), when
+    /// the caller measured them; `None` leaves a solver to take its own sums. They stay those
+    /// of `u(n)` through the step: read them only before the velocities change.
+    pub pair_sums: Option<&'a PairSums>,
     /// The time step (s): the previous step's during `prepare` and `correct_divergence`, this
     /// step's from the time-step choice on.
     pub dt: Real,

@@ -32,6 +32,9 @@ pub struct PairList {
     pub kernel: Vec<Real>,
     /// `grad_i W_ij` of each pair.
     pub gradients: Vec<Vec3>,
+    /// `sum_j W_ij` over each particle's pairs, in list order (1/m^3): summed while the
+    /// kernel values are cached, so that the summation density needs no pass of its own.
+    pub kernel_sums: Vec<Real>,
 }
 
 impl PairList {
@@ -254,6 +257,7 @@ fn build_pairs(
     out.indices.resize(total, 0);
     out.kernel.resize(total, 0.0);
     out.gradients.resize(total, Vec3::zeros());
+    out.kernel_sums.resize(n, 0.0);
 
     // Pass 2: copy into place and cache W and grad W, in particle chunks (disjoint ranges).
     // The slices are split per chunk without allocating, by recursing through rayon::join.
@@ -269,9 +273,12 @@ fn build_pairs(
     };
     job.fill(
         0..n.div_ceil(CHUNK),
-        &mut out.indices,
-        &mut out.kernel,
-        &mut out.gradients,
+        ChunkOutput {
+            idx: &mut out.indices,
+            w: &mut out.kernel,
+            g: &mut out.gradients,
+            sums: &mut out.kernel_sums,
+        },
     );
 }
 
@@ -287,26 +294,54 @@ struct FillJob<'a> {
     n: usize,
 }
 
+/// The part of the CSR arrays that a range of particle chunks owns: its pairs (`idx`, `w`,
+/// `g`) and its particles' kernel sums.
+struct ChunkOutput<'a> {
+    idx: &'a mut [u32],
+    w: &'a mut [Real],
+    g: &'a mut [Vec3],
+    sums: &'a mut [Real],
+}
+
 impl FillJob<'_> {
-    /// Fills the pairs of particle chunks `chunks`, whose pairs are exactly `idx`, `w`, `g`.
-    fn fill(&self, chunks: std::ops::Range<usize>, idx: &mut [u32], w: &mut [Real], g: &mut [Vec3]) {
+    /// Fills the pairs and kernel sums of particle chunks `chunks`, which own exactly `out`.
+    fn fill(&self, chunks: std::ops::Range<usize>, out: ChunkOutput<'_>) {
         let (n, offsets) = (self.n, self.offsets);
         if chunks.len() > 1 {
             let mid = chunks.start + chunks.len() / 2;
-            let base = offsets[(chunks.start * CHUNK).min(n)] as usize;
+            let first = (chunks.start * CHUNK).min(n);
+            let base = offsets[first] as usize;
             let split = offsets[(mid * CHUNK).min(n)] as usize - base;
-            let (i1, i2) = idx.split_at_mut(split);
-            let (w1, w2) = w.split_at_mut(split);
-            let (g1, g2) = g.split_at_mut(split);
+            let (i1, i2) = out.idx.split_at_mut(split);
+            let (w1, w2) = out.w.split_at_mut(split);
+            let (g1, g2) = out.g.split_at_mut(split);
+            let (s1, s2) = out.sums.split_at_mut((mid * CHUNK).min(n) - first);
             rayon::join(
-                || self.fill(chunks.start..mid, i1, w1, g1),
-                || self.fill(mid..chunks.end, i2, w2, g2),
+                || {
+                    let out = ChunkOutput {
+                        idx: i1,
+                        w: w1,
+                        g: g1,
+                        sums: s1,
+                    };
+                    self.fill(chunks.start..mid, out)
+                },
+                || {
+                    let out = ChunkOutput {
+                        idx: i2,
+                        w: w2,
+                        g: g2,
+                        sums: s2,
+                    };
+                    self.fill(mid..chunks.end, out)
+                },
             );
             return;
         }
         let Some(c) = chunks.clone().next() else {
             return;
         };
+        let ChunkOutput { idx, w, g, sums } = out;
         let lo = c * CHUNK;
         let base = offsets[lo] as usize;
         let mut block = DisplacementBlock::default();
@@ -330,6 +365,11 @@ impl FillJob<'_> {
                     .w_and_grad_block(&block, len, &mut w[a..a + len], &mut g[a..a + len], self.simd);
                 a += len;
             }
+            let mut sum: Real = 0.0;
+            for &wk in &w[a0..b] {
+                sum += wk;
+            }
+            sums[i - lo] = sum;
         }
     }
 }
@@ -389,6 +429,17 @@ mod tests {
                 let x = fluid[i] - fluid[j];
                 assert_eq!(nb.fluid.kernel[k], kernel.w(&x));
                 assert_eq!(nb.fluid.gradients[k], kernel.grad(&x));
+            }
+        }
+        // The kernel sums are the lists' sums, in list order, for both lists.
+        for list in [&nb.fluid, &nb.boundary] {
+            assert_eq!(list.kernel_sums.len(), fluid.len());
+            for i in 0..fluid.len() {
+                let mut sum: Real = 0.0;
+                for &w in &list.kernel[list.range(i)] {
+                    sum += w;
+                }
+                assert_eq!(list.kernel_sums[i], sum);
             }
         }
     }

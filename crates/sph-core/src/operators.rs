@@ -30,7 +30,8 @@ impl<'a> BoundaryField<'a> {
 }
 
 /// Density with Akinci boundaries, Eq. (4):
-/// `rho_i = m W(0) + sum_j m W_ij + sum_b rho0 V_b W_ib`.
+/// `rho_i = m W(0) + sum_j m W_ij + sum_b rho0 V_b W_ib`. The fluid sum is the one the
+/// neighbour search took while caching the kernel values ([`crate::PairList::kernel_sums`]).
 pub fn compute_densities(fluid: &mut Fluid, boundary: &Boundary, nb: &Neighborhood, w_zero: Real) {
     let m = fluid.particle_mass();
     let rho0 = fluid.rest_density();
@@ -43,10 +44,7 @@ pub fn compute_densities(fluid: &mut Fluid, boundary: &Boundary, nb: &Neighborho
         .zip(volumes_out.par_iter_mut())
         .enumerate()
         .for_each(|(i, (rho, vol))| {
-            let mut sum_f: Real = 0.0;
-            for &w in &nb.fluid.kernel[nb.fluid.range(i)] {
-                sum_f += w;
-            }
+            let sum_f = nb.fluid.kernel_sums[i];
             let mut sum_b: Real = 0.0;
             let r = nb.boundary.range(i);
             for (&b, &w) in nb.boundary.indices[r.clone()].iter().zip(&nb.boundary.kernel[r]) {

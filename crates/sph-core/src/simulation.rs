@@ -9,7 +9,8 @@ use crate::forces::set_non_pressure_accelerations;
 use crate::grid::morton_code;
 use crate::kernel::CubicSpline;
 use crate::neighbors::Neighborhood;
-use crate::operators::{BoundaryField, compute_densities, curl};
+use crate::operators::compute_densities;
+use crate::pair_sums::{PairSums, measure_vorticity_and_pair_sums};
 use crate::pressure::{PressureSolver, SolveReport};
 use crate::real::{Aabb, Real, Vec3};
 use crate::reduce::max_f64;
@@ -106,6 +107,7 @@ pub struct Simulation {
     pub boundary: Boundary,
     /// Pair lists, current for the positions between steps.
     pub neighbors: Neighborhood,
+    pair_sums: PairSums,
     kernel: CubicSpline,
     config: SimulationConfig,
     pressure: Box<dyn PressureSolver>,
@@ -166,6 +168,7 @@ impl Simulation {
             fluid,
             boundary,
             neighbors: Neighborhood::new(),
+            pair_sums: PairSums::default(),
             kernel,
             dt_prev: config.time_step.initial_s,
             config,
@@ -193,6 +196,20 @@ impl Simulation {
         sim.turbulence.init(&mut ictx)?;
         sim.update_vorticity();
         Ok(sim)
+    }
+
+    /// Recomputes what the next step starts from (pair lists, densities, volumes, the
+    /// vorticity and the [`PairSums`]) after code outside the step changed particle positions,
+    /// velocities or the boundary. [`Simulation::step`] keeps them current on its own.
+    pub fn refresh(&mut self) {
+        self.neighbors.invalidate_boundary();
+        self.refresh_neighbors_and_densities();
+        self.update_vorticity();
+    }
+
+    /// The per-particle pair sums the next step starts from.
+    pub fn pair_sums(&self) -> &PairSums {
+        &self.pair_sums
     }
 
     /// The kernel.
@@ -276,6 +293,7 @@ impl Simulation {
             boundary: &self.boundary,
             neighbors: &self.neighbors,
             kernel: &self.kernel,
+            pair_sums: Some(&self.pair_sums),
             dt,
             time_s: self.time_s as Real,
             step: self.step,
@@ -422,16 +440,10 @@ impl Simulation {
         compute_densities(&mut self.fluid, &self.boundary, &self.neighbors, self.kernel.w_zero());
     }
 
+    /// The vorticity diagnostic, and in the same pass the [`PairSums`] the next step starts
+    /// from.
     fn update_vorticity(&mut self) {
-        let mut vort = std::mem::take(&mut self.fluid.vorticity);
-        curl(
-            &self.fluid,
-            &self.neighbors,
-            &self.fluid.velocities,
-            Some(BoundaryField::velocities(&self.boundary)),
-            &mut vort,
-        );
-        self.fluid.vorticity = vort;
+        measure_vorticity_and_pair_sums(&mut self.fluid, &self.boundary, &self.neighbors, &mut self.pair_sums);
     }
 
     fn remove_leavers(&mut self) {

@@ -112,6 +112,7 @@ pub fn context(case: &mut Case) -> StepContext<'_> {
         boundary: &case.boundary,
         neighbors: &case.neighbors,
         kernel: &case.kernel,
+        pair_sums: None,
         dt: case.dt,
         time_s: 0.0,
         step: 0,

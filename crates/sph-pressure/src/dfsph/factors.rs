@@ -2,7 +2,7 @@
 
 use crate::advection::DensityRate;
 use rayon::prelude::*;
-use sph_core::{Real, Vec3};
+use sph_core::{PairSums, Real, Vec3};
 
 /// A denominator at or below this (1/m^2) gives a zero factor: the particle has (nearly) no
 /// neighbours and takes no pressure (methods.md section 6).
@@ -51,6 +51,37 @@ pub(crate) fn compute_factors_and_rates(
             *rate_i = rest_volume * fluid_rate + rate.boundary_term(i);
             sum += solid;
             let denominator = sum.norm_squared() + sum_sq;
+            *f = if denominator > MIN_FACTOR_DENOMINATOR {
+                1.0 / denominator
+            } else {
+                0.0
+            };
+        });
+}
+
+/// [`compute_factors_and_rates`] from the [`PairSums`] the simulation measured with the
+/// vorticity at the end of the last step (the same lists and velocities): a pass over the
+/// particles instead of one over the pairs. With `V0 = rest_volume`,
+/// `sum_j V0 ∇W_ij + sum_b V_b ∇W_ib = V0 G_i + B_i`, `sum_j |V0 ∇W_ij|^2 = V0^2 Q_i` and
+/// `D_i = V0 sum_j (v_i - v_j) . ∇W_ij + sum_b V_b (v_i - v_b) . ∇W_ib`.
+pub(crate) fn factors_and_rates_from_sums(
+    sums: &PairSums,
+    rest_volume: Real,
+    out: &mut [Real],
+    boundary_sums: &mut [Vec3],
+    rates: &mut [Real],
+) {
+    let v0 = rest_volume;
+    out.par_iter_mut()
+        .zip(boundary_sums.par_iter_mut())
+        .zip(rates.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, ((f, bsum), rate_i))| {
+            let solid = sums.boundary_gradient[i];
+            *bsum = solid;
+            *rate_i = v0 * sums.velocity_difference[i] + sums.boundary_velocity_difference[i];
+            let sum = sums.gradient[i] * v0 + solid;
+            let denominator = sum.norm_squared() + v0 * v0 * sums.gradient_squared[i];
             *f = if denominator > MIN_FACTOR_DENOMINATOR {
                 1.0 / denominator
             } else {

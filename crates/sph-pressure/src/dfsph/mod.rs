@@ -225,7 +225,9 @@ impl PressureSolver for DfsphSolver {
     }
 
     /// The DFSPH factors on the current positions and the density rate of the current
-    /// velocities, the divergence source (`dfsph/factors.rs`).
+    /// velocities, the divergence source (`dfsph/factors.rs`): per particle from the
+    /// context's [`sph_core::PairSums`] when the simulation measured them, else in a pass of
+    /// its own over the pairs.
     fn prepare(&mut self, ctx: &mut StepContext<'_>) -> Result<(), SimError> {
         self.fields(ctx.fluid);
         self.divergence_ran = false;
@@ -233,18 +235,29 @@ impl PressureSolver for DfsphSolver {
         self.scratch.factors.resize(n, 0.0);
         self.scratch.boundary_sums.resize(n, Vec3::zeros());
         self.scratch.rates.resize(n, 0.0);
-        let rate = DensityRate::new(
-            ctx.neighbors,
-            &ctx.fluid.velocities,
-            ctx.boundary,
-            ctx.fluid.rest_volume(),
-        );
-        factors::compute_factors_and_rates(
-            &rate,
-            &mut self.scratch.factors,
-            &mut self.scratch.boundary_sums,
-            &mut self.scratch.rates,
-        );
+        match ctx.pair_sums.filter(|s| s.len() == n) {
+            Some(sums) => factors::factors_and_rates_from_sums(
+                sums,
+                ctx.fluid.rest_volume(),
+                &mut self.scratch.factors,
+                &mut self.scratch.boundary_sums,
+                &mut self.scratch.rates,
+            ),
+            None => {
+                let rate = DensityRate::new(
+                    ctx.neighbors,
+                    &ctx.fluid.velocities,
+                    ctx.boundary,
+                    ctx.fluid.rest_volume(),
+                );
+                factors::compute_factors_and_rates(
+                    &rate,
+                    &mut self.scratch.factors,
+                    &mut self.scratch.boundary_sums,
+                    &mut self.scratch.rates,
+                );
+            }
+        }
         self.rates_fresh = true;
         Ok(())
     }

@@ -314,3 +314,40 @@ fn warm_start_reuses_half_the_previous_pressure() {
         assert!((a - b).abs() < 0.05 * max, "{a} vs {b}");
     }
 }
+
+/// `prepare` from the simulation's pair sums (a pass over the particles) gives the factors,
+/// boundary sums and divergence source of its own pass over the pairs.
+#[test]
+fn prepare_from_pair_sums_matches_its_own_pass() {
+    let mut case = compressed_block(true);
+    for (i, v) in case.fluid.velocities.iter_mut().enumerate() {
+        let t = i as Real;
+        *v = Vec3::new((0.37 * t).sin(), (0.11 * t).cos(), 0.5 * (0.23 * t).sin());
+    }
+    let mut own = DfsphSolver::default();
+    own.prepare(&mut context(&mut case)).unwrap();
+    let mut sums = sph_core::PairSums::default();
+    sph_core::pair_sums::measure_vorticity_and_pair_sums(&mut case.fluid, &case.boundary, &case.neighbors, &mut sums);
+    let mut from_sums = DfsphSolver::default();
+    let mut ctx = context(&mut case);
+    ctx.pair_sums = Some(&sums);
+    from_sums.prepare(&mut ctx).unwrap();
+    let (a, b) = (&own.scratch, &from_sums.scratch);
+    let rate_scale = a.rates.iter().fold(0.0 as Real, |m, r| m.max(r.abs()));
+    assert!(rate_scale > 0.0);
+    for i in 0..a.factors.len() {
+        assert!(
+            (a.factors[i] - b.factors[i]).abs() <= 1e-5 * a.factors[i],
+            "factor of particle {i}: {} vs {}",
+            a.factors[i],
+            b.factors[i]
+        );
+        assert_eq!(a.boundary_sums[i], b.boundary_sums[i], "boundary sum of particle {i}");
+        assert!(
+            (a.rates[i] - b.rates[i]).abs() <= 1e-5 * rate_scale,
+            "rate of particle {i}: {} vs {}",
+            a.rates[i],
+            b.rates[i]
+        );
+    }
+}

@@ -85,6 +85,7 @@ impl Block {
             boundary: &self.boundary,
             neighbors: &self.neighbors,
             kernel: &self.kernel,
+            pair_sums: None,
             dt,
             time_s: 0.0,
             step,
