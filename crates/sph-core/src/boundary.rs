@@ -80,6 +80,11 @@ pub struct Boundary {
     pub velocities: Vec<Vec3>,
     /// Akinci volumes V_b (m^3), computed once per body.
     pub volumes: Vec<Real>,
+    /// The weight of the boundary viscosity (the wall friction of methods.md section 3) at
+    /// each particle: 1 (the default) applies the configured coefficient, 0 makes the wall a
+    /// free-slip one there (pressure only), for example the side walls that make a 3D tank
+    /// stand in for a 2D experiment.
+    pub friction: Vec<Real>,
     /// The bodies, each a contiguous range.
     pub bodies: Vec<BoundaryBody>,
 }
@@ -106,6 +111,7 @@ impl Boundary {
         self.velocities.resize(start + n, Vec3::zeros());
         self.volumes.extend_from_slice(&volumes[..n.min(volumes.len())]);
         self.volumes.resize(start + n, 0.0);
+        self.friction.resize(start + n, 1.0);
         self.bodies.push(BoundaryBody {
             name: name.into(),
             start,
@@ -114,6 +120,18 @@ impl Boundary {
         });
         let b = self.bodies.len() - 1;
         self.update_body(b, time_s);
+    }
+
+    /// Sets the friction weights of body `body`'s particles (see [`Boundary::friction`]), in
+    /// the order of its rest positions; `None` when there is no such body or the length
+    /// differs.
+    pub fn set_body_friction(&mut self, body: usize, weights: &[Real]) -> Option<()> {
+        let b = self.bodies.get(body)?;
+        if weights.len() != b.rest_positions.len() {
+            return None;
+        }
+        self.friction[b.start..b.start + weights.len()].copy_from_slice(weights);
+        Some(())
     }
 
     /// The number of boundary particles.

@@ -144,7 +144,7 @@ fn rigid_motion(m: &Motion) -> RigidMotion {
 pub fn shape_points(shape: &Shape, spacing_m: Real, layers: usize) -> Vec<Vec3> {
     let r = wall_offset(0.5 * spacing_m);
     match *shape {
-        Shape::BoxContainer { min, max, open_top } => {
+        Shape::BoxContainer { min, max, open_top, .. } => {
             let lo = Vec3::from(min) - Vec3::repeat(r);
             let mut hi = Vec3::from(max) + Vec3::repeat(r);
             if open_top {
@@ -178,6 +178,45 @@ pub fn shape_points(shape: &Shape, spacing_m: Real, layers: usize) -> Vec<Vec3> 
     }
 }
 
+/// The friction weights ([`sph_core::Boundary::friction`]) of a shape's sampled `points`, or
+/// `None` when every particle has friction: a box container's particle is free-slip (0) when
+/// every wall it lies on is one of its `free_slip_faces`, so edges with a wall that has
+/// friction keep it (1).
+pub fn shape_friction(shape: &Shape, points: &[Vec3]) -> Option<Vec<Real>> {
+    let Shape::BoxContainer {
+        min,
+        max,
+        free_slip_faces,
+        ..
+    } = shape
+    else {
+        return None;
+    };
+    if free_slip_faces.is_empty() {
+        return None;
+    }
+    // Wall particles sit about half a spacing behind the inner faces; a particle within
+    // rounding of a face's plane (the rim of an open top) is not on that face.
+    let tolerance = 1e-5 * (0..3).map(|k| max[k] - min[k]).fold(0.0, Real::max);
+    let weights = points
+        .iter()
+        .map(|p| {
+            // The walls a particle lies on: its coordinate is outside the inner box there.
+            let mut has_friction = false;
+            for k in 0..3 {
+                let sides = [(p[k] < min[k] - tolerance, false), (p[k] > max[k] + tolerance, true)];
+                for (outside, upper) in sides {
+                    if outside && !free_slip_faces.iter().any(|f| f.axis_and_side() == (k, upper)) {
+                        has_friction = true;
+                    }
+                }
+            }
+            if has_friction { 1.0 } else { 0.0 }
+        })
+        .collect();
+    Some(weights)
+}
+
 /// Validates a scene and builds its simulation with the registry's methods.
 pub fn build_scene(scene: &Scene, registry: &MethodRegistry) -> Result<BuiltScene, SceneError> {
     scene.validate()?;
@@ -198,7 +237,18 @@ pub fn build_scene(scene: &Scene, registry: &MethodRegistry) -> Result<BuiltScen
         } else {
             s.name.clone()
         };
+        let friction = shape_friction(&s.shape, &points);
         add_rigid_body(&mut boundary, name, points, &kernel, rigid_motion(&s.motion));
+        if let Some(weights) = friction {
+            let body = boundary.bodies.len() - 1;
+            boundary.set_body_friction(body, &weights).ok_or_else(|| {
+                SceneError::invalid(
+                    format!("solids.{i}.shape"),
+                    "friction weights",
+                    "one weight per sampled particle",
+                )
+            })?;
+        }
     }
     let (pressure, pressure_spec) = registry.build_pressure(&scene.pressure, "pressure")?;
     let (turbulence, turbulence_spec) = registry.build_turbulence(&scene.turbulence, "turbulence")?;
@@ -279,5 +329,47 @@ mod tests {
             (pts[0].x - 0.5 * s).abs() < 1e-6,
             "anchored half a spacing from the lower faces"
         );
+    }
+
+    /// Free-slip side walls: the particles of the z walls have no friction, the floor's and
+    /// the end walls' keep it, and so do the edges where a z wall meets them; without
+    /// `free_slip_faces` every particle has friction.
+    #[test]
+    fn free_slip_faces_take_the_friction_off_their_walls_only() {
+        let shape = |faces: Vec<crate::scene::BoxFace>| Shape::BoxContainer {
+            min: [0.0, 0.0, 0.0],
+            max: [0.2, 0.1, 0.04],
+            open_top: true,
+            free_slip_faces: faces,
+        };
+        use crate::scene::BoxFace::{ZMax, ZMin};
+        let slip = shape(vec![ZMin, ZMax]);
+        let points = shape_points(&slip, 0.01, 2);
+        let weights = shape_friction(&slip, &points).expect("weights for free-slip faces");
+        assert_eq!(weights.len(), points.len());
+        let (mut slip_count, mut floor_count) = (0, 0);
+        for (p, &w) in points.iter().zip(&weights) {
+            let on_side = p.z < -1e-4 || p.z > 0.04 + 1e-4;
+            let on_other = p.x < -1e-4 || p.x > 0.2 + 1e-4 || p.y < -1e-4;
+            let expected = if on_side && !on_other { 0.0 } else { 1.0 };
+            assert_eq!(w, expected, "particle at {p:?}");
+            slip_count += usize::from(w == 0.0);
+            floor_count += usize::from(p.y < 0.0 && !on_side);
+        }
+        assert!(
+            slip_count > 100 && floor_count > 100,
+            "{slip_count} slip, {floor_count} floor"
+        );
+        assert_eq!(shape_friction(&shape(Vec::new()), &points), None);
+        // The weights reach the simulation's boundary through the scene.
+        let registry = MethodRegistry::with_builtins();
+        let mut scene = crate::builtin::builtin_scene("hydrostatic").expect("built-in scene");
+        if let Shape::BoxContainer { free_slip_faces, .. } = &mut scene.solids[0].shape {
+            *free_slip_faces = vec![ZMin, ZMax];
+        }
+        let built = build_scene(&scene, &registry).expect("scene builds");
+        let friction = &built.simulation.boundary.friction;
+        assert_eq!(friction.len(), built.simulation.boundary.len());
+        assert!(friction.contains(&0.0) && friction.contains(&1.0));
     }
 }

@@ -1,8 +1,8 @@
 //! Built-in scenes. Each is plain data: `sph scenes --dump NAME` prints it as JSON.
 
 use crate::scene::{
-    BlockSampling, BoxSpec, FluidBlock, MethodSpec, Motion, SCENE_FORMAT_VERSION, Scene, Shape, Solid, TimeStep,
-    Viscosity,
+    BlockSampling, BoxFace, BoxSpec, FluidBlock, MethodSpec, Motion, SCENE_FORMAT_VERSION, Scene, Shape, Solid,
+    TimeStep, Viscosity,
 };
 use sph_core::Real;
 
@@ -65,6 +65,7 @@ pub fn hydrostatic_tank() -> Scene {
                 min: [0.0, 0.0, 0.0],
                 max: [0.32, 0.6, 0.32],
                 open_top: true,
+                free_slip_faces: Vec::new(),
             },
             motion: Motion::Static,
             layers: 2,
@@ -88,21 +89,30 @@ pub fn hydrostatic_tank() -> Scene {
 /// matched, so the column holds the experiment's water), a thin tank (a / 5 deep at every
 /// resolution) so that the flow is nearly 2D, and a floor 8 a long; 0.26 s is T = 3.4, past the last measured front.
 ///
-/// Wall friction: boundary viscosity 2e-5 m^2/s, twice the fluid's 1e-5 m^2/s, chosen once at
-/// 40 across against the experiment; both scale with the spacing (halved at 80 across), so that
-/// the wall stress they exert does not depend on the resolution. Free-slip walls give the inviscid (Ritter) front,
-/// dZ/dT = 1.9 against the measured 1.41; 4e-5 m^2/s holds the water back at the back wall
-/// (H 0.10 above the measurement at tau = 2.15); 1e-4 m^2/s slows the front to 1.20.
+/// The model, chosen once at 40 across against the experiment, with parameters that do not
+/// depend on the resolution (at 80 across the front and height errors shrink):
+/// - The side walls (z) are free-slip: they only hold the water in a slab, as the planes of
+///   symmetry of the 2D experiment, and exert no friction. With friction there, the 11 mm gap
+///   made a Hele-Shaw channel whose drag grew with the resolution.
+/// - Viscosity 3e-4 m^2/s (Eq. 8), the same at every resolution: an eddy viscosity standing
+///   in for the collapse's unresolved turbulence. At 40 across, with the walls below,
+///   1e-5 m^2/s lets the front run at dZ/dT = 1.65 and 1e-4 m^2/s at 1.50 (the experiment:
+///   1.41; 3e-4 m^2/s: 1.38).
+/// - The floor and the end walls follow a Navier slip law with a fixed slip length: the
+///   boundary term exerts about rho nu_b v / h per wall area, a slip length of about
+///   nu h / nu_b, so the boundary viscosity is 2e-5 m^2/s at 40 across and scales with the
+///   spacing. Free-slip there, the front runs at 1.72; held at 2e-5 m^2/s, the wall tends to
+///   no slip under refinement and the front at 80 across slows to 1.27; 5e-5 m^2/s (with
+///   1e-5 m^2/s in the fluid) holds the water back at the back wall, H 0.086 above the
+///   measurement.
 pub fn martin_moyce_dam_break(across: usize) -> Scene {
     let a = MARTIN_MOYCE_COLUMN_M;
     let spacing = a / across as Real;
     let radius = spacing / (2.0 * (0.8 as Real).cbrt());
     // The tank's thickness is physical (a / 5, 8 spacings at 40 across): a refined run is the
-    // same experiment, with the same side-wall friction per volume of water.
+    // same experiment.
     let depth = (a / 5.0 / spacing).round().max(4.0) * spacing;
-    // The viscosities are numerical ones (methods.md: of the form alpha h v), so they scale with
-    // the spacing: the wall friction of the boundary term, about rho nu_b v / h per wall area,
-    // is then the same at every resolution.
+    // The boundary viscosity for a fixed slip length (see above).
     let resolution_scale = MARTIN_MOYCE_PARTICLES_ACROSS as Real / across as Real;
     Scene {
         version: SCENE_FORMAT_VERSION,
@@ -128,6 +138,7 @@ pub fn martin_moyce_dam_break(across: usize) -> Scene {
                 min: [0.0, 0.0, 0.0],
                 max: [8.0 * a, 1.5 * a, depth],
                 open_top: true,
+                free_slip_faces: vec![BoxFace::ZMin, BoxFace::ZMax],
             },
             motion: Motion::Static,
             layers: 2,
@@ -135,7 +146,7 @@ pub fn martin_moyce_dam_break(across: usize) -> Scene {
         pressure: MethodSpec::named("dfsph"),
         turbulence: MethodSpec::named("none"),
         viscosity: Viscosity {
-            kinematic_m2_s: 1.0e-5 * resolution_scale,
+            kinematic_m2_s: 3.0e-4,
             boundary_m2_s: 2.0e-5 * resolution_scale,
         },
         time_step: TimeStep {
@@ -178,6 +189,7 @@ pub fn dam_break_cube() -> Scene {
                 min: [-2.0, 0.0, -0.75],
                 max: [2.0, 3.0, 0.75],
                 open_top: false,
+                free_slip_faces: Vec::new(),
             },
             motion: Motion::Static,
             layers: 1,

@@ -142,6 +142,38 @@ fn default_true() -> bool {
     true
 }
 
+/// A face of an axis-aligned box, named by its axis and side.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoxFace {
+    /// The face at the lower x.
+    XMin,
+    /// The face at the upper x.
+    XMax,
+    /// The face at the lower y (the floor, with gravity along -y).
+    YMin,
+    /// The face at the upper y.
+    YMax,
+    /// The face at the lower z.
+    ZMin,
+    /// The face at the upper z.
+    ZMax,
+}
+
+impl BoxFace {
+    /// The axis (0, 1, 2) and whether the face is the upper one.
+    pub fn axis_and_side(self) -> (usize, bool) {
+        match self {
+            BoxFace::XMin => (0, false),
+            BoxFace::XMax => (0, true),
+            BoxFace::YMin => (1, false),
+            BoxFace::YMax => (1, true),
+            BoxFace::ZMin => (2, false),
+            BoxFace::ZMax => (2, true),
+        }
+    }
+}
+
 /// A solid's shape, sampled with Akinci boundary particles at spacing d.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
@@ -155,6 +187,12 @@ pub enum Shape {
         /// Leave out the top face (five walls).
         #[serde(default)]
         open_top: bool,
+        /// Faces whose walls are free-slip: they push (pressure) but exert no friction (no
+        /// boundary viscosity). Default none. For example `["z_min", "z_max"]` makes a thin
+        /// tank's side walls stand in for the planes of symmetry of a 2D experiment. Particles
+        /// on an edge with a wall that has friction keep it.
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        free_slip_faces: Vec<BoxFace>,
     },
     /// A solid box (fluid outside).
     Box {

@@ -179,6 +179,15 @@ fn bad_input_gets_a_one_line_error_naming_the_key() {
         &[],
         &["solids[0].motion", "wobbling", "rotating"],
     );
+    let mut v = dam_break_json();
+    v["solids"][0]["shape"]["free_slip_faces"] = serde_json::json!(["z_min", "sideways"]);
+    refused(
+        "unknown-face",
+        &v.to_string(),
+        &[],
+        // (serde reports internally tagged enums at the shape, not inside it)
+        &["solids[0].shape", "sideways", "z_max"],
+    );
 }
 
 #[test]

@@ -79,7 +79,14 @@ impl VorticityLoss {
         let walls = Some(BoundaryField::velocities(boundary));
         curl(fluid, nb, velocities, walls, &mut self.omega_n);
         gradient(fluid, nb, &self.u_bar, walls, &mut self.grad_u_bar);
-        curl(fluid, nb, &self.u_bar, walls, &mut self.curl_u_bar);
+        // curl(u_bar) is the antisymmetric part of the velocity gradient just measured: with
+        // M = sum_j V_j (A_j - A_i) (x) grad W_ij, sph-core's difference-form curl
+        // sum_j V_j (A_i - A_j) x grad W_ij is (M_zy - M_yz, M_xz - M_zx, M_yx - M_xy), pair by
+        // pair and with the boundary terms alike, so no second pass over the pairs.
+        self.curl_u_bar
+            .par_iter_mut()
+            .zip(self.grad_u_bar.par_iter())
+            .for_each(|(c, g)| *c = Vec3::new(g[(2, 1)] - g[(1, 2)], g[(0, 2)] - g[(2, 0)], g[(1, 0)] - g[(0, 1)]));
         laplacian(fluid, nb, &self.omega_n, kernel.support_radius(), &mut self.lap_omega);
 
         let (omega, grad, lap, curl_bar) = (&self.omega_n, &self.grad_u_bar, &self.lap_omega, &self.curl_u_bar);
@@ -201,6 +208,56 @@ mod tests {
         for i in 0..f.len() {
             let expected = curl_n[i] * 0.5;
             assert!((loss[i] - expected).norm() < 1e-2 * expected.norm().max(1e-3), "{i}");
+        }
+    }
+
+    /// The curl of u_bar taken from the velocity gradient is sph-core's curl operator, with
+    /// the boundary's velocities, on a field with no symmetry.
+    #[test]
+    fn curl_from_the_gradient_is_the_curl_operator() {
+        use sph_core::StaticMotion;
+        let r: Real = 0.01;
+        let (mut f, _, kernel) = lattice(7);
+        let plate: Vec<Vec3> = (-2..9)
+            .flat_map(|x| (-2..9).map(move |z| Vec3::new(x as Real, -1.0, z as Real) * (2.0 * r)))
+            .collect();
+        let mut boundary = Boundary::new();
+        let volumes = vec![(2.0 * r).powi(3); plate.len()];
+        boundary.add_body("plate", plate, volumes, Box::new(StaticMotion), 0.0);
+        for (k, vb) in boundary.velocities.iter_mut().enumerate() {
+            *vb = Vec3::new(0.3, 0.0, -0.1 * (k % 5) as Real);
+        }
+        let mut nb = Neighborhood::new();
+        nb.update(&f.positions, &boundary.positions, &kernel);
+        compute_densities(&mut f, &boundary, &nb, kernel.w_zero());
+        let v: Vec<Vec3> = (0..f.len())
+            .map(|i| {
+                let t = i as Real;
+                Vec3::new((0.3 * t).sin(), (0.7 * t).cos(), (1.1 * t).sin() * 0.5)
+            })
+            .collect();
+        let a: Vec<Vec3> = v.iter().map(|u| Vec3::new(u.y, -u.x, 2.0 * u.z)).collect();
+        let dt: Real = 2e-3;
+        let mut vl = VorticityLoss::new();
+        vl.compute_from(&f, &boundary, &nb, &kernel, &v, &a, dt, 0.0);
+        let u_bar: Vec<Vec3> = v.iter().zip(&a).map(|(u, a)| u + a * dt).collect();
+        let mut expected = vec![Vec3::zeros(); f.len()];
+        curl(
+            &f,
+            &nb,
+            &u_bar,
+            Some(BoundaryField::velocities(&boundary)),
+            &mut expected,
+        );
+        let scale = expected.iter().fold(0.0 as Real, |m, c| m.max(c.norm()));
+        assert!(scale > 0.0);
+        for i in 0..f.len() {
+            assert!(
+                (vl.curl_u_bar[i] - expected[i]).norm() <= 1e-5 * scale,
+                "particle {i}: {:?} vs {:?}",
+                vl.curl_u_bar[i],
+                expected[i]
+            );
         }
     }
 }

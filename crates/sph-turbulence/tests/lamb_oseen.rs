@@ -1,5 +1,6 @@
 //! Test 2: particles discretising a straight Lamb-Oseen vortex tube give, at the tube's
-//! middle, the analytic swirl of /work/shared/validation/analytic_lamb_oseen_profile.csv.
+//! middle, the analytic swirl of `shared/validation/analytic_lamb_oseen_profile.csv` (beside
+//! the workspace, or in `SPH_VALIDATION_DIR`, as for `cargo xtask validate`).
 
 use sph_core::{Real, Vec3};
 use sph_turbulence::{BiotSavartSummation, DirectSummation, VortexParticles};
@@ -7,8 +8,10 @@ use std::path::PathBuf;
 
 /// Rows `(r / r_c, u_theta 2 pi r_c / G, omega pi r_c^2 / G)` of the validation file.
 fn profile() -> Vec<(f64, f64, f64)> {
-    let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/validation/analytic_lamb_oseen_profile.csv");
+    let dir = std::env::var_os("SPH_VALIDATION_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/validation"));
+    let path = dir.join("analytic_lamb_oseen_profile.csv");
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut lines = text.lines().filter(|l| !l.starts_with('#'));
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
