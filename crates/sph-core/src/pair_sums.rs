@@ -56,13 +56,20 @@ impl PairSums {
     }
 }
 
-/// `fluid.vorticity = curl v` ([`crate::operators::curl`] with the boundary velocities, the
-/// same sums in the same order, so the same bits) and, in the same pass over the pairs, the
-/// [`PairSums`] of the fluid's velocities.
-pub fn measure_vorticity_and_pair_sums(fluid: &mut Fluid, boundary: &Boundary, nb: &Neighborhood, sums: &mut PairSums) {
+/// `vorticity = curl v` of the fluid's velocities ([`crate::operators::curl`] with the
+/// boundary velocities, the same sums in the same order, so the same bits) and, in the same
+/// pass over the pairs, their [`PairSums`]. The simulation passes `fluid.vorticity` (taken out
+/// of the fluid for the call); a solver that needs the sums on its own passes a scratch buffer.
+pub fn measure_vorticity_and_pair_sums(
+    fluid: &Fluid,
+    boundary: &Boundary,
+    nb: &Neighborhood,
+    vorticity: &mut Vec<Vec3>,
+    sums: &mut PairSums,
+) {
     let n = fluid.len();
     sums.resize(n);
-    fluid.vorticity.resize(n, Vec3::zeros());
+    vorticity.resize(n, Vec3::zeros());
     let (v, vol) = (&fluid.velocities, &fluid.volumes);
     let (vb, volb) = (&boundary.velocities, &boundary.volumes);
     let PairSums {
@@ -72,8 +79,7 @@ pub fn measure_vorticity_and_pair_sums(fluid: &mut Fluid, boundary: &Boundary, n
         velocity_difference,
         boundary_velocity_difference,
     } = sums;
-    fluid
-        .vorticity
+    vorticity
         .par_iter_mut()
         .zip(gradient.par_iter_mut())
         .zip(gradient_squared.par_iter_mut())
@@ -161,7 +167,7 @@ mod tests {
 
     #[test]
     fn vorticity_is_the_curl_bit_for_bit_and_the_sums_are_the_lists_sums() {
-        let (mut fluid, boundary, nb) = state();
+        let (fluid, boundary, nb) = state();
         let mut expected = vec![Vec3::zeros(); fluid.len()];
         curl(
             &fluid,
@@ -171,8 +177,9 @@ mod tests {
             &mut expected,
         );
         let mut sums = PairSums::default();
-        measure_vorticity_and_pair_sums(&mut fluid, &boundary, &nb, &mut sums);
-        assert_eq!(fluid.vorticity, expected);
+        let mut vorticity = Vec::new();
+        measure_vorticity_and_pair_sums(&fluid, &boundary, &nb, &mut vorticity, &mut sums);
+        assert_eq!(vorticity, expected);
         assert_eq!(sums.len(), fluid.len());
         let v = &fluid.velocities;
         for i in 0..fluid.len() {

@@ -443,7 +443,15 @@ impl Simulation {
     /// The vorticity diagnostic, and in the same pass the [`PairSums`] the next step starts
     /// from.
     fn update_vorticity(&mut self) {
-        measure_vorticity_and_pair_sums(&mut self.fluid, &self.boundary, &self.neighbors, &mut self.pair_sums);
+        let mut vorticity = std::mem::take(&mut self.fluid.vorticity);
+        measure_vorticity_and_pair_sums(
+            &self.fluid,
+            &self.boundary,
+            &self.neighbors,
+            &mut vorticity,
+            &mut self.pair_sums,
+        );
+        self.fluid.vorticity = vorticity;
     }
 
     fn remove_leavers(&mut self) {

@@ -1,6 +1,5 @@
 //! The DFSPH factor (Bender and Koschier 2017, Eq. 11; methods.md section 6).
 
-use crate::advection::DensityRate;
 use rayon::prelude::*;
 use sph_core::{PairSums, Real, Vec3};
 
@@ -13,55 +12,11 @@ pub(crate) const MIN_FACTOR_DENOMINATOR: Real = 1.0e-5;
 /// sum: they do not move, so they contribute no second-order term. `-1 / f_i` is the diagonal
 /// of the operator `A` of [`super::jacobi`]; it depends only on the positions.
 ///
-/// In the same pass over the pairs (the pair lists are the step's largest memory stream, so
-/// one pass instead of two), `sum_b V_b ∇W_ib` goes to `boundary_sums` and the density rate
-/// `D_i = sum_j V0 (v_i - v_j) . ∇W_ij + sum_b V_b (v_i - v_b) . ∇W_ib` of `rate`'s velocities
-/// (1/s, [`DensityRate::at`]) to `rates`: the divergence solve's source. `rate` also gives the
-/// pair lists, the Akinci volumes and the rest volume.
-pub(crate) fn compute_factors_and_rates(
-    rate: &DensityRate<'_>,
-    out: &mut [Real],
-    boundary_sums: &mut [Vec3],
-    rates: &mut [Real],
-) {
-    let (nb, velocities, volumes) = (rate.neighbors, rate.velocities, rate.boundary_volumes);
-    let rest_volume = rate.rest_volume;
-    out.par_iter_mut()
-        .zip(boundary_sums.par_iter_mut())
-        .zip(rates.par_iter_mut())
-        .enumerate()
-        .for_each(|(i, ((f, bsum), rate_i))| {
-            let vi = velocities[i];
-            let mut sum = Vec3::zeros();
-            let mut sum_sq: Real = 0.0;
-            let mut fluid_rate: Real = 0.0;
-            let r = nb.fluid.range(i);
-            for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
-                let gv = g * rest_volume;
-                sum += gv;
-                sum_sq += gv.norm_squared();
-                fluid_rate += (vi - velocities[j as usize]).dot(g);
-            }
-            let mut solid = Vec3::zeros();
-            let r = nb.boundary.range(i);
-            for (&b, g) in nb.boundary.indices[r.clone()].iter().zip(&nb.boundary.gradients[r]) {
-                solid += g * volumes[b as usize];
-            }
-            *bsum = solid;
-            *rate_i = rest_volume * fluid_rate + rate.boundary_term(i);
-            sum += solid;
-            let denominator = sum.norm_squared() + sum_sq;
-            *f = if denominator > MIN_FACTOR_DENOMINATOR {
-                1.0 / denominator
-            } else {
-                0.0
-            };
-        });
-}
-
-/// [`compute_factors_and_rates`] from the [`PairSums`] the simulation measured with the
-/// vorticity at the end of the last step (the same lists and velocities): a pass over the
-/// particles instead of one over the pairs. With `V0 = rest_volume`,
+/// Also `sum_b V_b ∇W_ib` into `boundary_sums` and the density rate
+/// `D_i = sum_j V0 (v_i - v_j) . ∇W_ij + sum_b V_b (v_i - v_b) . ∇W_ib` (1/s) into `rates`:
+/// the divergence solve's source. All come per particle from the [`PairSums`] of the lists and
+/// velocities (measured by the simulation with the vorticity at the end of the last step, one
+/// pass over the pairs for both), with `V0 = rest_volume`:
 /// `sum_j V0 ∇W_ij + sum_b V_b ∇W_ib = V0 G_i + B_i`, `sum_j |V0 ∇W_ij|^2 = V0^2 Q_i` and
 /// `D_i = V0 sum_j (v_i - v_j) . ∇W_ij + sum_b V_b (v_i - v_b) . ∇W_ib`.
 pub(crate) fn factors_and_rates_from_sums(

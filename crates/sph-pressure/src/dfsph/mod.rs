@@ -3,8 +3,8 @@
 //!
 //! Per step, each stage in its own file:
 //! - `prepare`: the factors `f_i = 1 / (|sum_j V0 ∇W_ij + sum_b V_b ∇W_ib|^2 + sum_j |V0 ∇W_ij|^2)`
-//!   (`compute_factors_and_rates` in `dfsph/factors.rs`; Eq. 11 of the 2017 paper), and in the
-//!   same pass over the pairs the density rate of `u(n)`, the divergence source;
+//!   (`factors_and_rates_from_sums` in `dfsph/factors.rs`; Eq. 11 of the 2017 paper) and the
+//!   density rate of `u(n)`, the divergence source, per particle from the step's pair sums;
 //! - `correct_divergence`: the divergence solve on `u(n)` (`divergence_solve` in
 //!   `dfsph/divergence_solve.rs`; Algorithm 2): source the positive part of the density rate,
 //!   none for particles with fewer than 20 neighbours, tolerance
@@ -35,10 +35,10 @@ mod factors;
 mod jacobi;
 
 use crate::PRESSURE_FIELD;
-use crate::advection::DensityRate;
 use crate::validate;
 use serde::{Deserialize, Serialize};
-use sph_core::{FieldId, Fluid, InitContext, PressureSolver, Real, SimError, SolveReport, StepContext, Vec3};
+use sph_core::pair_sums::measure_vorticity_and_pair_sums;
+use sph_core::{FieldId, Fluid, InitContext, PairSums, PressureSolver, Real, SimError, SolveReport, StepContext, Vec3};
 
 /// The fluid field holding the density solve's unknown `kappa = rho0 p / rho^2` (m^2/s^2),
 /// the warm start of the next step.
@@ -155,6 +155,11 @@ pub(crate) struct DfsphScratch {
     /// The density rate of `u(n)` (1/s), measured in the pass of the factors: the divergence
     /// source.
     pub rates: Vec<Real>,
+    /// Pair sums (and the curl measured with them) taken by `prepare` itself when the
+    /// context brings none.
+    pub own_sums: PairSums,
+    /// See `own_sums`.
+    pub own_vorticity: Vec<Vec3>,
     /// The right-hand side of the running solve.
     pub source: Vec<Real>,
     /// The unknowns of the running solve.
@@ -226,8 +231,8 @@ impl PressureSolver for DfsphSolver {
 
     /// The DFSPH factors on the current positions and the density rate of the current
     /// velocities, the divergence source (`dfsph/factors.rs`): per particle from the
-    /// context's [`sph_core::PairSums`] when the simulation measured them, else in a pass of
-    /// its own over the pairs.
+    /// context's [`sph_core::PairSums`] when the simulation measured them, else from sums it
+    /// measures itself (one pass over the pairs).
     fn prepare(&mut self, ctx: &mut StepContext<'_>) -> Result<(), SimError> {
         self.fields(ctx.fluid);
         self.divergence_ran = false;
@@ -235,29 +240,22 @@ impl PressureSolver for DfsphSolver {
         self.scratch.factors.resize(n, 0.0);
         self.scratch.boundary_sums.resize(n, Vec3::zeros());
         self.scratch.rates.resize(n, 0.0);
-        match ctx.pair_sums.filter(|s| s.len() == n) {
-            Some(sums) => factors::factors_and_rates_from_sums(
-                sums,
-                ctx.fluid.rest_volume(),
-                &mut self.scratch.factors,
-                &mut self.scratch.boundary_sums,
-                &mut self.scratch.rates,
-            ),
+        let DfsphScratch {
+            factors,
+            boundary_sums,
+            rates,
+            own_sums,
+            own_vorticity,
+            ..
+        } = &mut self.scratch;
+        let sums = match ctx.pair_sums.filter(|s| s.len() == n) {
+            Some(sums) => sums,
             None => {
-                let rate = DensityRate::new(
-                    ctx.neighbors,
-                    &ctx.fluid.velocities,
-                    ctx.boundary,
-                    ctx.fluid.rest_volume(),
-                );
-                factors::compute_factors_and_rates(
-                    &rate,
-                    &mut self.scratch.factors,
-                    &mut self.scratch.boundary_sums,
-                    &mut self.scratch.rates,
-                );
+                measure_vorticity_and_pair_sums(ctx.fluid, ctx.boundary, ctx.neighbors, own_vorticity, own_sums);
+                &*own_sums
             }
-        }
+        };
+        factors::factors_and_rates_from_sums(sums, ctx.fluid.rest_volume(), factors, boundary_sums, rates);
         self.rates_fresh = true;
         Ok(())
     }

@@ -1,5 +1,6 @@
 use super::*;
 use crate::IisphSolver;
+use crate::advection::DensityRate;
 use crate::test_support::{
     Case, compressed_block, context, lattice, predicted_compression, run_project, settled_spacing,
 };
@@ -315,10 +316,11 @@ fn warm_start_reuses_half_the_previous_pressure() {
     }
 }
 
-/// `prepare` from the simulation's pair sums (a pass over the particles) gives the factors,
-/// boundary sums and divergence source of its own pass over the pairs.
+/// `prepare`'s divergence source is the density rate of the velocities (the per-pair
+/// `DensityRate::at`), and sums handed in by the simulation give exactly what `prepare`
+/// measures on its own.
 #[test]
-fn prepare_from_pair_sums_matches_its_own_pass() {
+fn prepare_measures_the_density_rate_with_or_without_the_simulations_sums() {
     let mut case = compressed_block(true);
     for (i, v) in case.fluid.velocities.iter_mut().enumerate() {
         let t = i as Real;
@@ -326,28 +328,29 @@ fn prepare_from_pair_sums_matches_its_own_pass() {
     }
     let mut own = DfsphSolver::default();
     own.prepare(&mut context(&mut case)).unwrap();
-    let mut sums = sph_core::PairSums::default();
-    sph_core::pair_sums::measure_vorticity_and_pair_sums(&mut case.fluid, &case.boundary, &case.neighbors, &mut sums);
+    let (mut sums, mut vorticity) = (PairSums::default(), Vec::new());
+    measure_vorticity_and_pair_sums(&case.fluid, &case.boundary, &case.neighbors, &mut vorticity, &mut sums);
     let mut from_sums = DfsphSolver::default();
     let mut ctx = context(&mut case);
     ctx.pair_sums = Some(&sums);
     from_sums.prepare(&mut ctx).unwrap();
     let (a, b) = (&own.scratch, &from_sums.scratch);
+    assert_eq!(a.factors, b.factors);
+    assert_eq!(a.boundary_sums, b.boundary_sums);
+    assert_eq!(a.rates, b.rates);
+    let rate = DensityRate::new(
+        &case.neighbors,
+        &case.fluid.velocities,
+        &case.boundary,
+        case.fluid.rest_volume(),
+    );
     let rate_scale = a.rates.iter().fold(0.0 as Real, |m, r| m.max(r.abs()));
     assert!(rate_scale > 0.0);
-    for i in 0..a.factors.len() {
+    for (i, &r) in a.rates.iter().enumerate() {
+        let direct = rate.at(i);
         assert!(
-            (a.factors[i] - b.factors[i]).abs() <= 1e-5 * a.factors[i],
-            "factor of particle {i}: {} vs {}",
-            a.factors[i],
-            b.factors[i]
-        );
-        assert_eq!(a.boundary_sums[i], b.boundary_sums[i], "boundary sum of particle {i}");
-        assert!(
-            (a.rates[i] - b.rates[i]).abs() <= 1e-5 * rate_scale,
-            "rate of particle {i}: {} vs {}",
-            a.rates[i],
-            b.rates[i]
+            (r - direct).abs() <= 1e-5 * rate_scale,
+            "rate of particle {i}: {r} vs {direct}"
         );
     }
 }
