@@ -152,12 +152,12 @@ fn run_in_pool(args: &BenchArgs) -> Result<(), SceneError> {
     let report = format_report(args, &rows);
     println!("{report}");
     if let Some(dir) = args.report.parent() {
-        std::fs::create_dir_all(dir).map_err(|source| SceneError::Io {
+        std::fs::create_dir_all(dir).map_err(|source| SceneError::Write {
             path: dir.to_path_buf(),
             source,
         })?;
     }
-    std::fs::write(&args.report, &report).map_err(|source| SceneError::Io {
+    std::fs::write(&args.report, &report).map_err(|source| SceneError::Write {
         path: args.report.clone(),
         source,
     })?;

@@ -49,7 +49,7 @@ fn wanted(args: &ValidateArgs, case: &str) -> bool {
 }
 
 fn write(path: &Path, text: &str) -> Result<(), SceneError> {
-    std::fs::write(path, text).map_err(|source| SceneError::Io {
+    std::fs::write(path, text).map_err(|source| SceneError::Write {
         path: path.to_path_buf(),
         source,
     })
@@ -81,7 +81,7 @@ fn run_hydrostatic_error(results: &[CaseResult], solver: &str) -> f64 {
 }
 
 fn run_in_pool(args: &ValidateArgs) -> Result<bool, SceneError> {
-    std::fs::create_dir_all(&args.out).map_err(|source| SceneError::Io {
+    std::fs::create_dir_all(&args.out).map_err(|source| SceneError::Write {
         path: args.out.clone(),
         source,
     })?;

@@ -1,0 +1,519 @@
+//! Neighbour search: for every fluid particle its fluid neighbours and its boundary
+//! neighbours closer than the support radius `h` (a pair at exactly `h`, where W = 0, is left out), as CSR pair lists with the kernel value and
+//! gradient of every pair cached (`docs/architecture.md` section 3: the cache is the single largest lever, since
+//! DFSPH reads the gradients a dozen times per step).
+//!
+//! Built in parallel without locks over fixed chunks of particles; each particle's list is in
+//! the fixed order of [`UniformGrid::for_each_candidate`], so the result is the same for any
+//! thread count. The queries are visited in the fluid grid's cell order, so that the
+//! particles of one cell share one gather of their candidates, and the distance test runs
+//! eight candidates at a time ([`crate::candidates`]).
+
+use crate::candidates::{CandidateBlock, select_within};
+use crate::grid::UniformGrid;
+use crate::kernel::{CubicSpline, DisplacementBlock, KERNEL_BLOCK};
+use crate::real::{Real, Vec3};
+use crate::simd::Avx2;
+use rayon::prelude::*;
+
+/// Particles per work chunk of the build.
+const CHUNK: usize = 256;
+
+/// CSR neighbour lists with cached kernel values and gradients.
+///
+/// For particle `i`, the pairs are `offsets[i]..offsets[i + 1]`; pair `k` has neighbour
+/// `indices[k]`, `kernel[k] = W(x_i - x_j)` and `gradients[k] = grad_i W(x_i - x_j)`.
+#[derive(Clone, Debug, Default)]
+pub struct PairList {
+    /// `offsets[i]..offsets[i + 1]` are particle `i`'s pairs; length `n + 1`.
+    pub offsets: Vec<u32>,
+    /// The neighbour of each pair.
+    pub indices: Vec<u32>,
+    /// `W_ij` of each pair.
+    pub kernel: Vec<Real>,
+    /// `grad_i W_ij` of each pair.
+    pub gradients: Vec<Vec3>,
+    /// `sum_j W_ij` over each particle's pairs, in list order (1/m^3): summed while the
+    /// kernel values are cached, so that the summation density needs no pass of its own.
+    pub kernel_sums: Vec<Real>,
+}
+
+impl PairList {
+    /// Particle `i`'s pair range.
+    #[inline]
+    pub fn range(&self, i: usize) -> std::ops::Range<usize> {
+        self.offsets[i] as usize..self.offsets[i + 1] as usize
+    }
+
+    /// Particle `i`'s neighbours.
+    #[inline]
+    pub fn neighbors(&self, i: usize) -> &[u32] {
+        &self.indices[self.range(i)]
+    }
+
+    /// Particle `i`'s neighbour count.
+    #[inline]
+    pub fn count(&self, i: usize) -> usize {
+        (self.offsets[i + 1] - self.offsets[i]) as usize
+    }
+
+    /// The total number of pairs.
+    #[inline]
+    pub fn num_pairs(&self) -> usize {
+        self.indices.len()
+    }
+
+    /// The number of particles the lists are for.
+    #[inline]
+    pub fn num_particles(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+struct ChunkScratch {
+    found: Vec<u32>,
+    counts: Vec<u32>,
+    candidates: CandidateBlock,
+    selected: Vec<u32>,
+}
+
+/// The neighbour structure of the simulation: fluid-fluid and fluid-boundary pair lists.
+#[derive(Clone, Debug, Default)]
+pub struct Neighborhood {
+    /// Fluid neighbours of each fluid particle (self excluded).
+    pub fluid: PairList,
+    /// Boundary neighbours of each fluid particle.
+    pub boundary: PairList,
+    fluid_grid: UniformGrid,
+    boundary_grid: UniformGrid,
+    boundary_grid_points: usize,
+    boundary_grid_valid: bool,
+    scratch: Vec<ChunkScratch>,
+    sources: ListSources,
+}
+
+impl Neighborhood {
+    /// An empty structure.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The grid of the fluid particles of the last update.
+    pub fn fluid_grid(&self) -> &UniformGrid {
+        &self.fluid_grid
+    }
+
+    /// Marks the boundary grid stale (after boundary particles moved or were added).
+    pub fn invalidate_boundary(&mut self) {
+        self.boundary_grid_valid = false;
+    }
+
+    /// Rebuilds both pair lists for the given positions. The boundary grid is rebuilt only
+    /// when it was invalidated or the boundary's size changed.
+    pub fn update(&mut self, fluid: &[Vec3], boundary: &[Vec3], kernel: &CubicSpline) {
+        let h = kernel.support_radius();
+        if !self.boundary_grid_valid || self.boundary_grid_points != boundary.len() {
+            self.boundary_grid.build(boundary, h);
+            self.boundary_grid_points = boundary.len();
+            self.boundary_grid_valid = true;
+        }
+        // The fluid grid shares the boundary grid's cells (when the boundary's cells are h
+        // wide): consecutive particles of one fluid cell then share one gather of boundary
+        // candidates too.
+        let anchor = (!boundary.is_empty()).then(|| (self.boundary_grid.origin(), self.boundary_grid.cell_size()));
+        self.fluid_grid.build_anchored(fluid, h, anchor);
+        let chunks = fluid.len().div_ceil(CHUNK);
+        if self.scratch.len() < chunks {
+            self.scratch.resize_with(chunks, ChunkScratch::default);
+        }
+        let order = self.fluid_grid.sorted();
+        build_pairs(
+            &mut self.fluid,
+            &self.fluid_grid,
+            fluid,
+            order,
+            fluid,
+            true,
+            kernel,
+            &mut self.scratch[..chunks],
+            &mut self.sources,
+        );
+        build_pairs(
+            &mut self.boundary,
+            &self.boundary_grid,
+            fluid,
+            order,
+            boundary,
+            false,
+            kernel,
+            &mut self.scratch[..chunks],
+            &mut self.sources,
+        );
+    }
+}
+
+/// Where each query particle's list sits in the chunk buffers of pass 1.
+#[derive(Clone, Debug, Default)]
+struct ListSources {
+    /// The chunk holding particle `i`'s list.
+    chunk: Vec<u32>,
+    /// The list's start within that chunk's `found`.
+    start: Vec<u32>,
+    /// The list's length.
+    count: Vec<u32>,
+}
+
+/// Pair lists from each `query` point to the `points` (indexed by `grid`) within `h`.
+///
+/// Pass 1 walks the queries in `order` (the fluid grid's cell order), so that all the
+/// particles of one cell share one gather of candidates however far the particles have moved
+/// since the last reorder; pass 2 writes each particle's list into the CSR arrays in particle
+/// order and caches W and grad W. Each list is in the fixed candidate order of its cell, so the
+/// result does not depend on `order` or on the thread count.
+fn build_pairs(
+    out: &mut PairList,
+    grid: &UniformGrid,
+    query: &[Vec3],
+    order: &[u32],
+    points: &[Vec3],
+    exclude_self: bool,
+    kernel: &CubicSpline,
+    scratch: &mut [ChunkScratch],
+    sources: &mut ListSources,
+) {
+    let n = query.len();
+    debug_assert_eq!(order.len(), n);
+    let h = kernel.support_radius();
+    let h2 = h * h;
+
+    // Pass 1: candidate gather (once per cell) and distance test, into per-chunk buffers.
+    let avx2 = Avx2::detect();
+    scratch.par_iter_mut().enumerate().for_each(|(c, s)| {
+        let lo = c * CHUNK;
+        let hi = (lo + CHUNK).min(n);
+        s.found.clear();
+        s.counts.clear();
+        // Capacity up front, so that the buffers do not grow once the step is warm.
+        if s.found.capacity() < 48 * CHUNK {
+            s.found.reserve(48 * CHUNK);
+        }
+        s.candidates.reserve(1024);
+        if s.selected.len() < 1024 {
+            s.selected.resize(1024, 0);
+        }
+        let mut last_cell = [i64::MIN; 3];
+        for &i in &order[lo..hi] {
+            let xi = query[i as usize];
+            let cell = grid.raw_coords(&xi);
+            if cell != last_cell {
+                last_cell = cell;
+                s.candidates.clear();
+                grid.for_each_candidate_row(cell, |row| s.candidates.extend_from_row(row, points));
+                s.candidates.seal();
+                if s.selected.len() < s.candidates.padded_len() {
+                    s.selected.resize(s.candidates.padded_len(), 0);
+                }
+            }
+            let own = if exclude_self { i } else { u32::MAX };
+            let count = select_within(&xi, &s.candidates, h2, own, &mut s.selected, avx2);
+            s.found.extend_from_slice(&s.selected[..count]);
+            s.counts.push(count as u32);
+        }
+    });
+
+    // Where each particle's list is, then the offsets: sequential (cheap next to the passes).
+    sources.chunk.resize(n, 0);
+    sources.start.resize(n, 0);
+    sources.count.resize(n, 0);
+    for (c, s) in scratch.iter().enumerate() {
+        let mut start = 0u32;
+        for (&i, &count) in order[c * CHUNK..].iter().zip(&s.counts) {
+            let i = i as usize;
+            sources.chunk[i] = c as u32;
+            sources.start[i] = start;
+            sources.count[i] = count;
+            start += count;
+        }
+    }
+    out.offsets.resize(n + 1, 0);
+    out.offsets[0] = 0;
+    let mut running = 0u32;
+    for (i, &count) in sources.count.iter().enumerate() {
+        running += count;
+        out.offsets[i + 1] = running;
+    }
+    let total = running as usize;
+    // Headroom when growing, so that the pair count's ups and downs do not reallocate every
+    // step (the step allocates nothing once warmed up): a quarter for fluid pairs, whose count
+    // hardly changes, the whole count for boundary pairs, which grow steadily as the fluid
+    // spreads over the walls (a dam break's grow about threefold), and at least 8 per fluid
+    // particle, so they reallocate only a logarithmic number of times in a run, if at all.
+    if total > out.indices.capacity() {
+        let extra = if exclude_self { total / 4 } else { total.max(8 * n) } + 1024;
+        out.indices.reserve(total + extra - out.indices.len());
+        out.kernel.reserve(total + extra - out.kernel.len());
+        out.gradients.reserve(total + extra - out.gradients.len());
+    }
+    out.indices.resize(total, 0);
+    out.kernel.resize(total, 0.0);
+    out.gradients.resize(total, Vec3::zeros());
+    out.kernel_sums.resize(n, 0.0);
+
+    // Pass 2: copy into place and cache W and grad W, in particle chunks (disjoint ranges).
+    // The slices are split per chunk without allocating, by recursing through rayon::join.
+    let job = FillJob {
+        scratch,
+        sources,
+        offsets: &out.offsets,
+        query,
+        points,
+        kernel,
+        avx2,
+        n,
+    };
+    job.fill(
+        0..n.div_ceil(CHUNK),
+        ChunkOutput {
+            idx: &mut out.indices,
+            w: &mut out.kernel,
+            g: &mut out.gradients,
+            sums: &mut out.kernel_sums,
+        },
+    );
+}
+
+/// The read-only inputs of pass 2 of [`build_pairs`].
+struct FillJob<'a> {
+    scratch: &'a [ChunkScratch],
+    sources: &'a ListSources,
+    offsets: &'a [u32],
+    query: &'a [Vec3],
+    points: &'a [Vec3],
+    kernel: &'a CubicSpline,
+    avx2: Option<Avx2>,
+    n: usize,
+}
+
+/// The part of the CSR arrays that a range of particle chunks owns: its pairs (`idx`, `w`,
+/// `g`) and its particles' kernel sums.
+struct ChunkOutput<'a> {
+    idx: &'a mut [u32],
+    w: &'a mut [Real],
+    g: &'a mut [Vec3],
+    sums: &'a mut [Real],
+}
+
+impl FillJob<'_> {
+    /// Fills the pairs and kernel sums of particle chunks `chunks`, which own exactly `out`.
+    fn fill(&self, chunks: std::ops::Range<usize>, out: ChunkOutput<'_>) {
+        let (n, offsets) = (self.n, self.offsets);
+        if chunks.len() > 1 {
+            let mid = chunks.start + chunks.len() / 2;
+            let first = (chunks.start * CHUNK).min(n);
+            let base = offsets[first] as usize;
+            let split = offsets[(mid * CHUNK).min(n)] as usize - base;
+            let (i1, i2) = out.idx.split_at_mut(split);
+            let (w1, w2) = out.w.split_at_mut(split);
+            let (g1, g2) = out.g.split_at_mut(split);
+            let (s1, s2) = out.sums.split_at_mut((mid * CHUNK).min(n) - first);
+            rayon::join(
+                || {
+                    let out = ChunkOutput {
+                        idx: i1,
+                        w: w1,
+                        g: g1,
+                        sums: s1,
+                    };
+                    self.fill(chunks.start..mid, out)
+                },
+                || {
+                    let out = ChunkOutput {
+                        idx: i2,
+                        w: w2,
+                        g: g2,
+                        sums: s2,
+                    };
+                    self.fill(mid..chunks.end, out)
+                },
+            );
+            return;
+        }
+        let Some(c) = chunks.clone().next() else {
+            return;
+        };
+        let ChunkOutput { idx, w, g, sums } = out;
+        let lo = c * CHUNK;
+        let base = offsets[lo] as usize;
+        let mut block = DisplacementBlock::default();
+        for i in lo..(lo + CHUNK).min(n) {
+            let xi = self.query[i];
+            let a0 = offsets[i] as usize - base;
+            let b = offsets[i + 1] as usize - base;
+            let found = &self.scratch[self.sources.chunk[i] as usize].found;
+            let start = self.sources.start[i] as usize;
+            idx[a0..b].copy_from_slice(&found[start..start + (b - a0)]);
+            let mut a = a0;
+            while a < b {
+                let len = (b - a).min(KERNEL_BLOCK);
+                for (t, &j) in idx[a..a + len].iter().enumerate() {
+                    let d = xi - self.points[j as usize];
+                    block.x[t] = d.x;
+                    block.y[t] = d.y;
+                    block.z[t] = d.z;
+                }
+                self.kernel
+                    .w_and_grad_block(&block, len, &mut w[a..a + len], &mut g[a..a + len], self.avx2);
+                a += len;
+            }
+            let mut sum: Real = 0.0;
+            for &wk in &w[a0..b] {
+                sum += wk;
+            }
+            sums[i - lo] = sum;
+        }
+    }
+}
+
+/// The brute-force O(N^2) oracle: for each query point, the indices of `points` within `h`
+/// (distance `< h`: the kernel and its gradient vanish at `h`, so a pair at exactly `h`
+/// carries nothing), ascending, excluding the query itself when `exclude_self`.
+pub fn brute_force_neighbors(query: &[Vec3], points: &[Vec3], h: Real, exclude_self: bool) -> Vec<Vec<u32>> {
+    let h2 = h * h;
+    query
+        .iter()
+        .enumerate()
+        .map(|(i, xi)| {
+            points
+                .iter()
+                .enumerate()
+                .filter(|&(j, xj)| {
+                    !(exclude_self && i == j) && {
+                        let d = xi - xj;
+                        d.x * d.x + d.y * d.y + d.z * d.z < h2
+                    }
+                })
+                .map(|(j, _)| j as u32)
+                .collect()
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    fn sorted_lists(p: &PairList) -> Vec<Vec<u32>> {
+        (0..p.num_particles())
+            .map(|i| {
+                let mut v = p.neighbors(i).to_vec();
+                v.sort_unstable();
+                v
+            })
+            .collect()
+    }
+
+    fn check(fluid: &[Vec3], boundary: &[Vec3], h: Real) {
+        let kernel = CubicSpline::new(h);
+        let mut nb = Neighborhood::new();
+        nb.update(fluid, boundary, &kernel);
+        assert_eq!(sorted_lists(&nb.fluid), brute_force_neighbors(fluid, fluid, h, true));
+        assert_eq!(
+            sorted_lists(&nb.boundary),
+            brute_force_neighbors(fluid, boundary, h, false)
+        );
+        // Cached kernel data matches a direct evaluation.
+        for i in 0..fluid.len() {
+            for k in nb.fluid.range(i) {
+                let j = nb.fluid.indices[k] as usize;
+                let x = fluid[i] - fluid[j];
+                assert_eq!(nb.fluid.kernel[k], kernel.w(&x));
+                assert_eq!(nb.fluid.gradients[k], kernel.grad(&x));
+            }
+        }
+        // The kernel sums are the lists' sums, in list order, for both lists.
+        for list in [&nb.fluid, &nb.boundary] {
+            assert_eq!(list.kernel_sums.len(), fluid.len());
+            for i in 0..fluid.len() {
+                let mut sum: Real = 0.0;
+                for &w in &list.kernel[list.range(i)] {
+                    sum += w;
+                }
+                assert_eq!(list.kernel_sums[i], sum);
+            }
+        }
+    }
+
+    #[test]
+    fn matches_brute_force_on_random_points() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let mut pts = |n: usize, s: Real| -> Vec<Vec3> {
+            (0..n)
+                .map(|_| {
+                    Vec3::new(
+                        rng.random::<Real>() * s,
+                        rng.random::<Real>() * s * 0.5,
+                        rng.random::<Real>() * s,
+                    )
+                })
+                .collect()
+        };
+        let fluid = pts(3000, 1.0);
+        let boundary = pts(1500, 1.2);
+        check(&fluid, &boundary, 0.08);
+    }
+
+    #[test]
+    fn matches_brute_force_on_a_lattice_with_points_on_cell_faces_and_at_distance_h() {
+        // Spacing h / 2 exactly (a power of two): many pairs sit at exactly distance h, and
+        // many points lie exactly on cell faces of the grid (cells are h wide from the min).
+        let h: Real = 0.125;
+        let d = h / 2.0;
+        let mut fluid = Vec::new();
+        for i in 0..12 {
+            for j in 0..10 {
+                for k in 0..9 {
+                    fluid.push(Vec3::new(i as Real * d, j as Real * d, k as Real * d));
+                }
+            }
+        }
+        let boundary: Vec<Vec3> = (0..14)
+            .flat_map(|i| (0..14).map(move |k| Vec3::new(i as Real * d - d, -d, k as Real * d - d)))
+            .collect();
+        check(&fluid, &boundary, h);
+        // Pairs at exactly h are excluded, as by the oracle: W and grad W vanish there.
+        let kernel = CubicSpline::new(h);
+        let mut nb = Neighborhood::new();
+        nb.update(&fluid, &boundary, &kernel);
+        // Particle 0 sits at the origin; particle 180 at (2d, 0, 0), exactly h away.
+        assert!(!nb.fluid.neighbors(0).contains(&180));
+        assert!(nb.fluid.neighbors(0).contains(&90), "(d, 0, 0) is a neighbour");
+        assert_eq!(
+            nb.fluid.kernel[nb.fluid.range(0).start],
+            kernel.w(&(fluid[0] - fluid[nb.fluid.neighbors(0)[0] as usize]))
+        );
+    }
+
+    #[test]
+    fn same_lists_for_any_thread_count() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let fluid: Vec<Vec3> = (0..5000)
+            .map(|_| Vec3::new(rng.random(), rng.random(), rng.random()))
+            .collect();
+        let kernel = CubicSpline::new(0.07);
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let mut nb = Neighborhood::new();
+                nb.update(&fluid, &[], &kernel);
+                nb.fluid
+            })
+        };
+        let a = run(1);
+        let b = run(3);
+        assert_eq!(a.offsets, b.offsets);
+        assert_eq!(a.indices, b.indices);
+        assert_eq!(a.gradients, b.gradients);
+    }
+}

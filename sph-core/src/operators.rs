@@ -1,0 +1,319 @@
+//! SPH operators on the cached pair lists (docs/methods.md sections 0 and 1).
+//!
+//! Volumes are `V_j = m / rho_j` from the current densities. Every operator is a pure
+//! per-particle pass, parallel and independent of the thread count.
+
+use crate::boundary::Boundary;
+use crate::fluid::Fluid;
+use crate::neighbors::Neighborhood;
+use crate::real::{Mat3, Real, Vec3};
+use rayon::prelude::*;
+
+/// Boundary values entering an operator: one value per boundary particle and the Akinci
+/// volumes `V_b`.
+#[derive(Clone, Copy, Debug)]
+pub struct BoundaryField<'a> {
+    /// The field's value at each boundary particle (for velocities: `v_b`).
+    pub values: &'a [Vec3],
+    /// Akinci volumes `V_b` (m^3).
+    pub volumes: &'a [Real],
+}
+
+impl<'a> BoundaryField<'a> {
+    /// The boundary velocities with their volumes.
+    pub fn velocities(boundary: &'a Boundary) -> Self {
+        Self {
+            values: &boundary.velocities,
+            volumes: &boundary.volumes,
+        }
+    }
+}
+
+/// Density with Akinci boundaries, Eq. (4):
+/// `rho_i = m W(0) + sum_j m W_ij + sum_b rho0 V_b W_ib`. The fluid sum is the one the
+/// neighbour search took while caching the kernel values ([`crate::PairList::kernel_sums`]).
+pub fn compute_densities(fluid: &mut Fluid, boundary: &Boundary, nb: &Neighborhood, w_zero: Real) {
+    let m = fluid.particle_mass();
+    let rho0 = fluid.rest_density();
+    let volumes = &boundary.volumes;
+    fluid.volumes.resize(fluid.densities.len(), 0.0);
+    let volumes_out = &mut fluid.volumes;
+    fluid
+        .densities
+        .par_iter_mut()
+        .zip(volumes_out.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, (rho, vol))| {
+            let sum_f = nb.fluid.kernel_sums[i];
+            let mut sum_b: Real = 0.0;
+            let r = nb.boundary.range(i);
+            for (&b, &w) in nb.boundary.indices[r.clone()].iter().zip(&nb.boundary.kernel[r]) {
+                sum_b += volumes[b as usize] * w;
+            }
+            *rho = m * (w_zero + sum_f) + rho0 * sum_b;
+            *vol = m / *rho;
+        });
+}
+
+/// Divergence `(div A)_i = -sum_j V_j (A_i - A_j) . grad W_ij` (positive when expanding),
+/// plus `-sum_b V_b (A_i - A_b) . grad W_ib` when boundary values are given.
+pub fn divergence(
+    fluid: &Fluid,
+    nb: &Neighborhood,
+    field: &[Vec3],
+    boundary: Option<BoundaryField<'_>>,
+    out: &mut [Real],
+) {
+    let vol = &fluid.volumes;
+    out.par_iter_mut().enumerate().for_each(|(i, o)| {
+        let ai = field[i];
+        let mut s: Real = 0.0;
+        for k in nb.fluid.range(i) {
+            let j = nb.fluid.indices[k] as usize;
+            s -= vol[j] * (ai - field[j]).dot(&nb.fluid.gradients[k]);
+        }
+        if let Some(bf) = boundary {
+            for k in nb.boundary.range(i) {
+                let b = nb.boundary.indices[k] as usize;
+                s -= bf.volumes[b] * (ai - bf.values[b]).dot(&nb.boundary.gradients[k]);
+            }
+        }
+        *o = s;
+    });
+}
+
+/// Curl `(curl A)_i = sum_j V_j (A_i - A_j) x grad W_ij` — the difference form that
+/// approximates **+curl A** (docs/methods.md section 0; the negative of Eq. (21) read literally).
+/// With boundary values, `+ sum_b V_b (A_i - A_b) x grad W_ib`.
+pub fn curl(fluid: &Fluid, nb: &Neighborhood, field: &[Vec3], boundary: Option<BoundaryField<'_>>, out: &mut [Vec3]) {
+    let vol = &fluid.volumes;
+    out.par_iter_mut().enumerate().for_each(|(i, o)| {
+        *o = curl_at(i, vol, nb, field, boundary);
+    });
+}
+
+/// The curl of [`curl`] at one particle.
+#[inline]
+pub fn curl_at(
+    i: usize,
+    volumes: &[Real],
+    nb: &Neighborhood,
+    field: &[Vec3],
+    boundary: Option<BoundaryField<'_>>,
+) -> Vec3 {
+    let ai = field[i];
+    let mut s = Vec3::zeros();
+    for k in nb.fluid.range(i) {
+        let j = nb.fluid.indices[k] as usize;
+        s += (ai - field[j]).cross(&nb.fluid.gradients[k]) * volumes[j];
+    }
+    if let Some(bf) = boundary {
+        for k in nb.boundary.range(i) {
+            let b = nb.boundary.indices[k] as usize;
+            s += (ai - bf.values[b]).cross(&nb.boundary.gradients[k]) * bf.volumes[b];
+        }
+    }
+    s
+}
+
+/// Gradient of a vector field `(grad A)_i = sum_j V_j (A_j - A_i) (x) grad W_ij`; row `r` is
+/// the gradient of component `r`, so `(omega . grad) u = (grad u) omega`.
+pub fn gradient(
+    fluid: &Fluid,
+    nb: &Neighborhood,
+    field: &[Vec3],
+    boundary: Option<BoundaryField<'_>>,
+    out: &mut [Mat3],
+) {
+    let vol = &fluid.volumes;
+    out.par_iter_mut().enumerate().for_each(|(i, o)| {
+        let ai = field[i];
+        let mut s = Mat3::zeros();
+        for k in nb.fluid.range(i) {
+            let j = nb.fluid.indices[k] as usize;
+            s += (field[j] - ai) * nb.fluid.gradients[k].transpose() * vol[j];
+        }
+        if let Some(bf) = boundary {
+            for k in nb.boundary.range(i) {
+                let b = nb.boundary.indices[k] as usize;
+                s += (bf.values[b] - ai) * nb.boundary.gradients[k].transpose() * bf.volumes[b];
+            }
+        }
+        *o = s;
+    });
+}
+
+/// The Laplacian of Eq. (8):
+/// `(lap A)_i = 2 (D + 2) sum_j V_j (A_ij . x_ij) / (|x_ij|^2 + 0.01 h^2) grad W_ij`, D = 3.
+///
+/// Its continuum limit is `lap A + 2 grad(div A)` (Monaghan 2005), the viscous Laplacian for
+/// divergence-free fields. On a cubic lattice at spacing d (26 neighbours) an isotropic
+/// quadratic field reads its constant within 1 %, while an anisotropic divergence-free one
+/// reads up to 30 % low (the lattice's fourth moments are not isotropic), and the `0.01 h^2`
+/// regularisation keeps a few percent of bias under refinement.
+pub fn laplacian(fluid: &Fluid, nb: &Neighborhood, field: &[Vec3], support_radius_m: Real, out: &mut [Vec3]) {
+    let vol = &fluid.volumes;
+    let x = &fluid.positions;
+    let eps2 = 0.01 * support_radius_m * support_radius_m;
+    out.par_iter_mut().enumerate().for_each(|(i, o)| {
+        let mut s = Vec3::zeros();
+        for k in nb.fluid.range(i) {
+            let j = nb.fluid.indices[k] as usize;
+            let xij = x[i] - x[j];
+            let aij = field[i] - field[j];
+            s += nb.fluid.gradients[k] * (vol[j] * aij.dot(&xij) / (xij.norm_squared() + eps2));
+        }
+        *o = s * LAPLACIAN_FACTOR;
+    });
+}
+
+/// `2 (D + 2)` with D = 3, the factor of Eq. (8).
+pub const LAPLACIAN_FACTOR: Real = 10.0;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::CubicSpline;
+
+    /// A cubic lattice of `n^3` particles at spacing `d = 2r` (r = 0.01 m).
+    fn lattice(n: usize) -> (Fluid, Neighborhood, CubicSpline) {
+        lattice_spaced(n, 1.0)
+    }
+
+    /// A cubic lattice of `n^3` particles at spacing `spacing_in_d * d`.
+    fn lattice_spaced(n: usize, spacing_in_d: Real) -> (Fluid, Neighborhood, CubicSpline) {
+        let r: Real = 0.01;
+        let d = 2.0 * r * spacing_in_d;
+        let mut f = Fluid::new(r, 1000.0);
+        for i in 0..n {
+            for j in 0..n {
+                for k in 0..n {
+                    f.push(Vec3::new(i as Real * d, j as Real * d, k as Real * d), Vec3::zeros());
+                }
+            }
+        }
+        let kernel = CubicSpline::for_particle_radius(r);
+        let mut nb = Neighborhood::new();
+        nb.update(&f.positions, &[], &kernel);
+        compute_densities(&mut f, &Boundary::new(), &nb, kernel.w_zero());
+        (f, nb, kernel)
+    }
+
+    /// Particles at least `margin` spacings from every face of an `n^3` lattice.
+    fn interior(f: &Fluid, n: usize, margin: usize) -> Vec<usize> {
+        interior_spaced(f, n, margin, 1.0)
+    }
+
+    fn interior_spaced(f: &Fluid, n: usize, margin: usize, spacing_in_d: Real) -> Vec<usize> {
+        let d = f.particle_spacing() * spacing_in_d;
+        (0..f.len())
+            .filter(|&i| {
+                let p = f.positions[i] / d;
+                (0..3).all(|a| p[a].round() as usize >= margin && (p[a].round() as usize) < n - margin)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn fresh_lattice_reads_080_rest_density() {
+        let (f, _, _) = lattice(10);
+        for i in interior(&f, 10, 2) {
+            assert!((f.densities[i] / 1000.0 - 0.80).abs() < 0.01, "rho {}", f.densities[i]);
+        }
+    }
+
+    /// `sum_j V_j (x_j - x_i)_x (grad W_ij)_x`: the lattice's discrete identity factor.
+    fn lattice_factor(f: &Fluid, nb: &Neighborhood, i: usize) -> Real {
+        nb.fluid
+            .range(i)
+            .map(|k| {
+                let j = nb.fluid.indices[k] as usize;
+                f.volume(j) * (f.positions[j] - f.positions[i]).x * nb.fluid.gradients[k].x
+            })
+            .sum()
+    }
+
+    #[test]
+    fn curl_of_rigid_rotation_is_plus_two_omega() {
+        let (mut f, nb, _) = lattice(10);
+        let omega = Vec3::new(0.3, -1.2, 2.0);
+        for i in 0..f.len() {
+            f.velocities[i] = omega.cross(&f.positions[i]);
+        }
+        let mut out = vec![Vec3::zeros(); f.len()];
+        curl(&f, &nb, &f.velocities, None, &mut out);
+        for i in interior(&f, 10, 2) {
+            let factor = lattice_factor(&f, &nb, i);
+            let c = out[i];
+            // Parallel to +Omega (the sign convention), magnitude 2 |Omega| times the factor.
+            assert!(c.dot(&omega) > 0.0);
+            assert!(
+                (c - omega * 2.0 * factor).norm() < 1e-3 * omega.norm(),
+                "curl {c:?}, factor {factor}"
+            );
+            assert!((factor - 1.0).abs() < 0.05, "factor {factor}");
+        }
+    }
+
+    /// The settled lattice: spacing `0.8^(1/3) d`, which reads rho0 (docs/methods.md section 0).
+    /// On the fresh lattice (spacing d, 26 neighbours) the discrete identity factor is 1.020,
+    /// on this one 1.010.
+    const SETTLED: Real = 0.928_317_8;
+
+    #[test]
+    fn settled_lattice_reads_rest_density() {
+        let (f, _, _) = lattice_spaced(10, SETTLED);
+        for i in interior_spaced(&f, 10, 3, SETTLED) {
+            assert!((f.densities[i] / 1000.0 - 1.0).abs() < 0.01, "rho {}", f.densities[i]);
+        }
+    }
+
+    #[test]
+    fn gradient_of_linear_field_is_its_matrix() {
+        let (f, nb, _) = lattice_spaced(10, SETTLED);
+        let m = Mat3::new(1.0, -2.0, 0.5, 0.3, 0.7, -1.1, 2.0, 0.0, -0.4);
+        let field: Vec<Vec3> = f.positions.iter().map(|x| m * x + Vec3::new(1.0, 2.0, 3.0)).collect();
+        let mut out = vec![Mat3::zeros(); f.len()];
+        gradient(&f, &nb, &field, None, &mut out);
+        for i in interior_spaced(&f, 10, 3, SETTLED) {
+            let err = (out[i] - m).norm() / m.norm();
+            assert!(err < 0.02, "relative error {err}");
+        }
+    }
+
+    #[test]
+    fn divergence_of_linear_field_is_its_trace() {
+        let (f, nb, _) = lattice_spaced(10, SETTLED);
+        let field: Vec<Vec3> = f
+            .positions
+            .iter()
+            .map(|x| Vec3::new(2.0 * x.x, -0.5 * x.y, 0.25 * x.z))
+            .collect();
+        let mut out = vec![0.0; f.len()];
+        divergence(&f, &nb, &field, None, &mut out);
+        for i in interior_spaced(&f, 10, 3, SETTLED) {
+            assert!((out[i] - 1.75).abs() < 0.02 * 1.75, "div {}", out[i]);
+        }
+    }
+
+    /// `A = |x|^2 c`: lap A = 6 c, div A = 2 c . x, so `lap A + 2 grad(div A) = 10 c`.
+    fn isotropic_quadratic(p: &Vec3) -> Vec3 {
+        Vec3::new(1.0, -2.0, 0.5) * p.norm_squared()
+    }
+
+    #[test]
+    fn laplacian_of_quadratic_field_is_its_constant() {
+        // Eq. (8) tends to lap A + 2 grad(div A) (Monaghan 2005), which is the viscous
+        // Laplacian lap A for divergence-free A. On the fluid's own lattice (spacing d) the
+        // isotropic quadratic field reads its constant 10 c within 1 %.
+        let (f, nb, kernel) = lattice(12);
+        let field: Vec<Vec3> = f.positions.iter().map(isotropic_quadratic).collect();
+        let mut out = vec![Vec3::zeros(); f.len()];
+        laplacian(&f, &nb, &field, kernel.support_radius(), &mut out);
+        let expected = Vec3::new(1.0, -2.0, 0.5) * 10.0;
+        for i in interior(&f, 12, 2) {
+            let err = (out[i] - expected).norm() / expected.norm();
+            assert!(err < 0.05, "lap {:?}, relative error {err}", out[i]);
+        }
+    }
+}

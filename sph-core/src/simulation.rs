@@ -1,0 +1,635 @@
+//! The simulation: state, plugins and the step (`docs/architecture.md`, "The step").
+
+use crate::boundary::Boundary;
+use crate::context::{InitContext, StepContext};
+use crate::diagnostics::{StepMetrics, state_measures};
+use crate::error::SimError;
+use crate::fluid::Fluid;
+use crate::forces::set_non_pressure_accelerations;
+use crate::grid::morton_code;
+use crate::kernel::CubicSpline;
+use crate::neighbors::Neighborhood;
+use crate::operators::compute_densities;
+use crate::pair_sums::{PairSums, measure_vorticity_and_pair_sums};
+use crate::pressure::{PressureSolver, SolveReport};
+use crate::real::{Aabb, Real, Vec3};
+use crate::reduce::max_f64;
+use crate::time_step::TimeStepConfig;
+use crate::turbulence::{CorrectionStage, TurbulenceModel};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// The time step grows by at most this factor from one step to the next. From rest the CFL
+/// condition allows the largest step at once (no velocity yet), and a column released from
+/// rest then falls a whole `dt_max` before any pressure acts: IISPH then met 10 % compression
+/// and released it as a 2.7 % rise of the energy on the dam break. Growing by 1.5 reaches
+/// 5 ms from 1 ms in four steps.
+pub const MAX_TIME_STEP_GROWTH: Real = 1.5;
+
+/// How far beyond the initial scene (fluid, boundary and domain) a fluid particle may travel,
+/// in support radii, before the run stops with [`SimError::Escaped`]. At `1e5 h` from the
+/// scene an f32 coordinate resolves about `0.01 h`, the coarsest at which the kernel is
+/// still meaningful; and a particle that far away has diverged in any scene of this project.
+pub const ESCAPE_DISTANCE_SUPPORT_RADII: Real = 1.0e5;
+
+/// The physical and numerical settings of a simulation (everything but the particles and
+/// the plugins).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimulationConfig {
+    /// Gravity (m/s^2); default (0, -9.81, 0).
+    pub gravity_m_s2: Vec3,
+    /// Kinematic viscosity of Eq. (8) between fluid particles (m^2/s); default 0.01.
+    pub viscosity_m2_s: Real,
+    /// Viscosity against boundaries (m^2/s); default 0 (free slip but for pressure).
+    pub boundary_viscosity_m2_s: Real,
+    /// The adaptive time step.
+    pub time_step: TimeStepConfig,
+    /// Particles leaving this box are removed and counted; `None` keeps every particle.
+    pub domain: Option<Aabb>,
+    /// The height of the floor along `-g` (m), the zero of the potential energy.
+    pub floor_height_m: Real,
+    /// Reorder the fluid by z-order of its grid cell every this many steps (0: never). Default
+    /// 4: on `dam-break-cube` the neighbour build took 37 ms per step when reordering every 16
+    /// steps, 29 ms every 4, and 27 ms every step plus 1.7 ms for the reorder itself.
+    pub reorder_interval_steps: u32,
+    /// Turn a solver stopping at its iteration limit into [`SimError::SolverLimit`].
+    pub strict_solver_limits: bool,
+    /// The seed handed to plugins without a seed of their own.
+    pub seed: u64,
+}
+
+impl Default for SimulationConfig {
+    fn default() -> Self {
+        Self {
+            gravity_m_s2: Vec3::new(0.0, -9.81, 0.0),
+            viscosity_m2_s: 0.01,
+            boundary_viscosity_m2_s: 0.0,
+            time_step: TimeStepConfig::default(),
+            domain: None,
+            floor_height_m: 0.0,
+            reorder_interval_steps: 4,
+            strict_solver_limits: false,
+            seed: 0,
+        }
+    }
+}
+
+/// Wall time of each phase of the last step (ms), for profiles (`cargo xtask bench`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepTimings {
+    /// `PressureSolver::prepare` (DFSPH factors).
+    pub prepare_ms: f64,
+    /// The divergence solve.
+    pub divergence_ms: f64,
+    /// Gravity and viscosity.
+    pub forces_ms: f64,
+    /// The turbulence model: its accelerations, `observe` and its correction.
+    pub turbulence_ms: f64,
+    /// The projection (density solve).
+    pub projection_ms: f64,
+    /// Advection, body motion, removal, checks and reordering.
+    pub advance_ms: f64,
+    /// Neighbour lists with cached kernel gradients, and densities.
+    pub neighbors_ms: f64,
+    /// Vorticity and diagnostics.
+    pub diagnostics_ms: f64,
+}
+
+/// Reusable buffers of the step, so that it allocates nothing after the first step.
+#[derive(Debug, Default)]
+struct StepScratch {
+    keep: Vec<bool>,
+    sort_keys: Vec<(u64, u32)>,
+    permutation: Vec<u32>,
+}
+
+/// A running simulation: the fluid, the boundaries, the neighbour structure, one pressure
+/// solver and one turbulence model.
+#[derive(Debug)]
+pub struct Simulation {
+    /// The fluid particles.
+    pub fluid: Fluid,
+    /// The boundary particles.
+    pub boundary: Boundary,
+    /// Pair lists, current for the positions between steps.
+    pub neighbors: Neighborhood,
+    pair_sums: PairSums,
+    kernel: CubicSpline,
+    config: SimulationConfig,
+    pressure: Box<dyn PressureSolver>,
+    turbulence: Box<dyn TurbulenceModel>,
+    time_s: f64,
+    step: u64,
+    dt_prev: Real,
+    removed: usize,
+    /// The box a fluid particle must stay in (the initial scene grown by
+    /// [`ESCAPE_DISTANCE_SUPPORT_RADII`] support radii).
+    resolvable: Aabb,
+    last_divergence: SolveReport,
+    last_density: SolveReport,
+    timings: StepTimings,
+    scratch: StepScratch,
+}
+
+impl Simulation {
+    /// Builds a simulation: validates the configuration, sorts the fluid, builds the
+    /// neighbour lists and densities, and initialises both plugins.
+    pub fn new(
+        mut fluid: Fluid,
+        boundary: Boundary,
+        config: SimulationConfig,
+        pressure: Box<dyn PressureSolver>,
+        turbulence: Box<dyn TurbulenceModel>,
+    ) -> Result<Self, SimError> {
+        let r = fluid.particle_radius();
+        if !(r > 0.0 && r.is_finite()) {
+            return Err(SimError::invalid("particle_radius_m", r, "a positive number of metres"));
+        }
+        if !(fluid.rest_density() > 0.0 && fluid.rest_density().is_finite()) {
+            return Err(SimError::invalid(
+                "rest_density_kg_m3",
+                fluid.rest_density(),
+                "a positive density",
+            ));
+        }
+        config.time_step.validate("time_step")?;
+        for (field, nu) in [
+            ("viscosity_m2_s", config.viscosity_m2_s),
+            ("boundary_viscosity_m2_s", config.boundary_viscosity_m2_s),
+        ] {
+            if !(nu >= 0.0 && nu.is_finite()) {
+                return Err(SimError::invalid(
+                    field,
+                    nu,
+                    "a finite, non-negative kinematic viscosity in m^2/s",
+                ));
+            }
+        }
+        let finite = |v: &Vec3| v.iter().all(|c| c.is_finite());
+        for (field, values) in [
+            ("fluid.positions", &fluid.positions),
+            ("fluid.velocities", &fluid.velocities),
+            ("boundary.positions", &boundary.positions),
+        ] {
+            if let Some(i) = values.iter().position(|v| !finite(v)) {
+                return Err(SimError::invalid(
+                    format!("{field}[{i}]"),
+                    format!("{:?}", values[i].as_slice()),
+                    "three finite numbers (m or m/s)",
+                ));
+            }
+        }
+        if !config.gravity_m_s2.iter().all(|g| g.is_finite()) {
+            return Err(SimError::invalid(
+                "gravity_m_s2",
+                format!("{:?}", config.gravity_m_s2),
+                "three finite numbers",
+            ));
+        }
+        let kernel = CubicSpline::for_particle_radius(r);
+        let resolvable = resolvable_extent(&fluid, &boundary, config.domain, kernel.support_radius());
+        // Drop particles that start outside the domain before anything sees them.
+        if let Some(domain) = config.domain {
+            let keep: Vec<bool> = fluid.positions.iter().map(|p| domain.contains(p)).collect();
+            fluid.retain(&keep);
+        }
+        let mut sim = Self {
+            fluid,
+            boundary,
+            neighbors: Neighborhood::new(),
+            pair_sums: PairSums::default(),
+            kernel,
+            dt_prev: config.time_step.initial_s,
+            config,
+            pressure,
+            turbulence,
+            time_s: 0.0,
+            step: 0,
+            removed: 0,
+            resolvable,
+            last_divergence: SolveReport::none(),
+            last_density: SolveReport::none(),
+            timings: StepTimings::default(),
+            scratch: StepScratch::default(),
+        };
+        sim.boundary.update(0.0);
+        sim.reorder();
+        sim.refresh_neighbors_and_densities();
+        let mut ictx = InitContext {
+            fluid: &mut sim.fluid,
+            boundary: &sim.boundary,
+            neighbors: &sim.neighbors,
+            kernel: &sim.kernel,
+            seed: sim.config.seed,
+        };
+        sim.pressure.init(&mut ictx)?;
+        sim.turbulence.init(&mut ictx)?;
+        sim.update_vorticity();
+        Ok(sim)
+    }
+
+    /// Recomputes what the next step starts from (pair lists, densities, volumes, the
+    /// vorticity and the [`PairSums`]) after code outside the step changed particle positions,
+    /// velocities or the boundary. [`Simulation::step`] keeps them current on its own.
+    pub fn refresh(&mut self) {
+        self.neighbors.invalidate_boundary();
+        self.refresh_neighbors_and_densities();
+        self.update_vorticity();
+    }
+
+    /// The per-particle pair sums the next step starts from.
+    pub fn pair_sums(&self) -> &PairSums {
+        &self.pair_sums
+    }
+
+    /// The kernel.
+    pub fn kernel(&self) -> &CubicSpline {
+        &self.kernel
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SimulationConfig {
+        &self.config
+    }
+
+    /// Whether a solver stopping at its iteration limit without reaching its tolerance stops
+    /// the run with [`SimError::SolverLimit`] (`sph run --strict`) rather than being reported
+    /// in the metrics only ([`SimulationConfig::strict_solver_limits`]).
+    pub fn set_strict_solver_limits(&mut self, strict: bool) {
+        self.config.strict_solver_limits = strict;
+    }
+
+    /// The pressure solver.
+    pub fn pressure_solver(&self) -> &dyn PressureSolver {
+        self.pressure.as_ref()
+    }
+
+    /// The turbulence model.
+    pub fn turbulence_model(&self) -> &dyn TurbulenceModel {
+        self.turbulence.as_ref()
+    }
+
+    /// The simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Completed steps.
+    pub fn steps_done(&self) -> u64 {
+        self.step
+    }
+
+    /// Fluid particles removed so far because they left the domain.
+    pub fn removed_particles(&self) -> usize {
+        self.removed
+    }
+
+    /// The last step's divergence and density solve reports.
+    pub fn last_solve_reports(&self) -> (SolveReport, SolveReport) {
+        (self.last_divergence, self.last_density)
+    }
+
+    /// Wall time of each phase of the last step.
+    pub fn last_timings(&self) -> StepTimings {
+        self.timings
+    }
+
+    /// The diagnostics of the current state (the metrics of step 0 before any step).
+    pub fn measure(&self, step_ms: f64, dt: f64) -> StepMetrics {
+        let (means, max) = state_measures(
+            &self.fluid.velocities,
+            &self.fluid.positions,
+            &self.fluid.vorticity,
+            &self.fluid.densities,
+            self.fluid.rest_density(),
+            self.config.gravity_m_s2,
+            self.config.floor_height_m,
+        );
+        let total = means[0] + means[1];
+        StepMetrics {
+            step: self.step,
+            time: self.time_s,
+            dt,
+            fluid_particles: self.fluid.len(),
+            kinetic_energy: means[0],
+            potential_energy: means[1],
+            total_energy: total,
+            kinetic_fraction: if total != 0.0 { means[0] / total } else { 0.0 },
+            vorticity_mean: means[2],
+            density_error_avg_percent: means[3],
+            density_error_max_percent: max,
+            pressure_iterations: self.last_density.iterations,
+            divergence_iterations: self.last_divergence.iterations,
+            step_ms,
+        }
+    }
+
+    fn context(&mut self, dt: Real) -> StepContext<'_> {
+        StepContext {
+            fluid: &mut self.fluid,
+            boundary: &self.boundary,
+            neighbors: &self.neighbors,
+            kernel: &self.kernel,
+            pair_sums: Some(&self.pair_sums),
+            dt,
+            time_s: self.time_s as Real,
+            step: self.step,
+            gravity_m_s2: self.config.gravity_m_s2,
+            viscosity_m2_s: self.config.viscosity_m2_s,
+        }
+    }
+
+    /// Advances one step, in the order of `docs/architecture.md` ("The step"), and returns its
+    /// metrics.
+    pub fn step(&mut self) -> Result<StepMetrics, SimError> {
+        let started = Instant::now();
+        if self.fluid.is_empty() {
+            return Err(SimError::invalid(
+                "fluid_blocks",
+                "no particles",
+                "at least one fluid particle inside the domain",
+            ));
+        }
+        let strict = self.config.strict_solver_limits;
+        let step = self.step;
+        let dt_prev = self.dt_prev;
+        let (gravity, nu, nu_b, h) = (
+            self.config.gravity_m_s2,
+            self.config.viscosity_m2_s,
+            self.config.boundary_viscosity_m2_s,
+            self.kernel.support_radius(),
+        );
+        let time_step = self.config.time_step;
+        let spacing = self.fluid.particle_spacing();
+        let boundary_speed = self.boundary.max_speed();
+
+        // 1-3: densities are current; solver preparation; divergence solve on u(n).
+        let mut pressure = std::mem::replace(&mut self.pressure, Box::new(Placeholder));
+        let mut turbulence = std::mem::replace(&mut self.turbulence, Box::new(crate::turbulence::NoTurbulence));
+        let mut timings = StepTimings::default();
+        let mut clock = Instant::now();
+        let mut lap = |slot: &mut f64| {
+            let now = Instant::now();
+            *slot += (now - clock).as_secs_f64() * 1e3;
+            clock = now;
+        };
+        let result = (|| {
+            let mut ctx = self.context(dt_prev);
+            pressure.prepare(&mut ctx)?;
+            lap(&mut timings.prepare_ms);
+            let divergence = pressure.correct_divergence(&mut ctx)?;
+            check_limit(strict, pressure.name(), "divergence", &divergence, step)?;
+            lap(&mut timings.divergence_ms);
+
+            // 4: non-pressure accelerations.
+            set_non_pressure_accelerations(ctx.fluid, ctx.boundary, ctx.neighbors, h, gravity, nu, nu_b);
+            lap(&mut timings.forces_ms);
+            turbulence.add_accelerations(&mut ctx)?;
+            lap(&mut timings.turbulence_ms);
+
+            // 5: the time step from the predicted speeds and the solver's own limit.
+            let (v, a) = (&ctx.fluid.velocities, &ctx.fluid.accelerations);
+            let u_max = max_f64(v.len(), |i| (v[i] + a[i] * dt_prev).norm() as f64) as Real;
+            let first = if step == 0 { Some(time_step.initial_s) } else { None };
+            let limit = [
+                pressure.max_time_step_s(&ctx),
+                first,
+                TimeStepConfig::viscous_limit(spacing, nu.max(nu_b)),
+                (step > 0).then_some(dt_prev * MAX_TIME_STEP_GROWTH),
+            ]
+            .into_iter()
+            .flatten()
+            .reduce(Real::min);
+            let dt = time_step.choose(spacing, u_max.max(boundary_speed), limit);
+            ctx.dt = dt;
+
+            lap(&mut timings.forces_ms);
+
+            // 6: the model sees u(n), a and dt.
+            turbulence.observe(&ctx)?;
+            lap(&mut timings.turbulence_ms);
+
+            // 7-8: prediction, projection, correction.
+            ctx.fluid
+                .velocities
+                .par_iter_mut()
+                .zip(ctx.fluid.accelerations.par_iter())
+                .for_each(|(v, a)| *v += a * dt);
+            let stage = turbulence.correction_stage();
+            lap(&mut timings.forces_ms);
+            if stage == CorrectionStage::BeforeProjection {
+                turbulence.correct_velocities(&mut ctx)?;
+                lap(&mut timings.turbulence_ms);
+            }
+            let density = pressure.project(&mut ctx)?;
+            check_limit(strict, pressure.name(), "density", &density, step)?;
+            lap(&mut timings.projection_ms);
+            if stage == CorrectionStage::AfterProjection {
+                turbulence.correct_velocities(&mut ctx)?;
+                lap(&mut timings.turbulence_ms);
+            }
+            Ok::<_, SimError>((dt, divergence, density))
+        })();
+        let advance_start = Instant::now();
+        self.pressure = pressure;
+        self.turbulence = turbulence;
+        let (dt, divergence, density) = result?;
+        self.last_divergence = divergence;
+        self.last_density = density;
+
+        // 9: advance, move bodies, remove leavers, check, reorder, rebuild.
+        self.fluid
+            .positions
+            .par_iter_mut()
+            .zip(self.fluid.velocities.par_iter())
+            .for_each(|(x, v)| *x += v * dt);
+        self.time_s += dt as f64;
+        self.step += 1;
+        self.dt_prev = dt;
+        if self.boundary.has_moving_bodies() {
+            self.boundary.update(self.time_s as Real);
+            self.neighbors.invalidate_boundary();
+        }
+        // Checked before the leavers are removed: a non-finite position fails the domain test
+        // too, and a diverging particle must stop the run, not vanish from it.
+        self.check_state()?;
+        self.remove_leavers();
+        let interval = self.config.reorder_interval_steps as u64;
+        if interval > 0 && self.step % interval == 0 {
+            self.reorder();
+        }
+        let mut clock = advance_start;
+        let mut lap = |slot: &mut f64| {
+            let now = Instant::now();
+            *slot += (now - clock).as_secs_f64() * 1e3;
+            clock = now;
+        };
+        lap(&mut timings.advance_ms);
+        self.refresh_neighbors_and_densities();
+        lap(&mut timings.neighbors_ms);
+        self.update_vorticity();
+        lap(&mut timings.diagnostics_ms);
+        self.timings = timings;
+        let ms = started.elapsed().as_secs_f64() * 1e3;
+        Ok(self.measure(ms, dt as f64))
+    }
+
+    fn refresh_neighbors_and_densities(&mut self) {
+        self.neighbors
+            .update(&self.fluid.positions, &self.boundary.positions, &self.kernel);
+        compute_densities(&mut self.fluid, &self.boundary, &self.neighbors, self.kernel.w_zero());
+    }
+
+    /// The vorticity diagnostic, and in the same pass the [`PairSums`] the next step starts
+    /// from.
+    fn update_vorticity(&mut self) {
+        let mut vorticity = std::mem::take(&mut self.fluid.vorticity);
+        measure_vorticity_and_pair_sums(
+            &self.fluid,
+            &self.boundary,
+            &self.neighbors,
+            &mut vorticity,
+            &mut self.pair_sums,
+        );
+        self.fluid.vorticity = vorticity;
+    }
+
+    fn remove_leavers(&mut self) {
+        let Some(domain) = self.config.domain else {
+            return;
+        };
+        let keep = &mut self.scratch.keep;
+        keep.resize(self.fluid.len(), true);
+        keep.par_iter_mut()
+            .zip(self.fluid.positions.par_iter())
+            .for_each(|(k, p)| *k = domain.contains(p));
+        let leaving = keep.iter().filter(|k| !**k).count();
+        if leaving > 0 {
+            self.fluid.retain(keep);
+            self.removed += leaving;
+        }
+    }
+
+    /// A non-finite position or velocity, or a particle beyond the resolvable extent, stops
+    /// the run with an error naming the particle and the step.
+    fn check_state(&self) -> Result<(), SimError> {
+        let (f, resolvable) = (&self.fluid, self.resolvable);
+        let finite = |v: &Vec3| v.iter().all(|c| c.is_finite());
+        let bad = (0..f.len()).into_par_iter().find_first(|&i| {
+            !(finite(&f.positions[i]) && finite(&f.velocities[i]) && resolvable.contains(&f.positions[i]))
+        });
+        let Some(i) = bad else {
+            return Ok(());
+        };
+        let (step, time_s) = (self.step, self.time_s as Real);
+        if finite(&f.positions[i]) && finite(&f.velocities[i]) {
+            return Err(SimError::Escaped {
+                particle: i,
+                id: f.ids[i],
+                position_m: f.positions[i].into(),
+                margin_m: ESCAPE_DISTANCE_SUPPORT_RADII * self.kernel.support_radius(),
+                step,
+                time_s,
+            });
+        }
+        Err(SimError::NonFinite {
+            quantity: if finite(&f.positions[i]) {
+                "velocity"
+            } else {
+                "position"
+            },
+            particle: i,
+            id: f.ids[i],
+            step,
+            time_s,
+        })
+    }
+
+    /// Sorts the fluid by the z-order (Morton) code of its grid cell (cells one support
+    /// radius wide); every per-particle array and registered field follows.
+    fn reorder(&mut self) {
+        let n = self.fluid.len();
+        let Some(bounds) = Aabb::from_points(&self.fluid.positions) else {
+            return;
+        };
+        // Cells on the neighbour grid's lattice (anchored to the boundary grid), so that a run
+        // of particles sorted into one cell stays in one cell of the next neighbour build.
+        let h = self.kernel.support_radius();
+        let grid = self.neighbors.fluid_grid();
+        let origin = if grid.cell_size() == h {
+            grid.origin() + ((bounds.min - grid.origin()) / h).map(|c| c.floor()) * h
+        } else {
+            bounds.min
+        };
+        let inv = 1.0 / h;
+        let keys = &mut self.scratch.sort_keys;
+        keys.resize(n, (0, 0));
+        keys.par_iter_mut()
+            .zip(self.fluid.positions.par_iter())
+            .enumerate()
+            .for_each(|(i, (k, p))| {
+                let q = (p - origin) * inv;
+                *k = (
+                    morton_code([q.x.floor() as i64, q.y.floor() as i64, q.z.floor() as i64]),
+                    i as u32,
+                );
+            });
+        // Keys are unique (index tie-break), so the unstable sort is deterministic.
+        keys.par_sort_unstable();
+        let perm = &mut self.scratch.permutation;
+        perm.resize(n, 0);
+        perm.par_iter_mut().zip(keys.par_iter()).for_each(|(p, k)| *p = k.1);
+        if perm.iter().enumerate().any(|(i, &p)| p as usize != i) {
+            self.fluid.permute(perm);
+        }
+    }
+}
+
+/// The box a fluid particle must stay in: the bounds of the initial fluid, boundary and
+/// domain, grown by [`ESCAPE_DISTANCE_SUPPORT_RADII`] support radii on every side.
+fn resolvable_extent(fluid: &Fluid, boundary: &Boundary, domain: Option<Aabb>, h: Real) -> Aabb {
+    let mut all = [
+        Aabb::from_points(&fluid.positions),
+        Aabb::from_points(&boundary.positions),
+        domain,
+    ]
+    .into_iter()
+    .flatten();
+    let first = all.next().unwrap_or(Aabb::new(Vec3::zeros(), Vec3::zeros()));
+    let scene = all.fold(first, |a, b| Aabb::new(a.min.inf(&b.min), a.max.sup(&b.max)));
+    let margin = Vec3::repeat(ESCAPE_DISTANCE_SUPPORT_RADII * h);
+    Aabb::new(scene.min - margin, scene.max + margin)
+}
+
+fn check_limit(
+    strict: bool,
+    solver: &'static str,
+    stage: &'static str,
+    report: &SolveReport,
+    step: u64,
+) -> Result<(), SimError> {
+    if strict && !report.converged {
+        return Err(SimError::SolverLimit {
+            solver,
+            stage,
+            iterations: report.iterations,
+            error_percent: report.error_percent,
+            tolerance_percent: report.tolerance_percent,
+            step,
+        });
+    }
+    Ok(())
+}
+
+/// Stands in for the pressure solver while the real one is borrowed by the step.
+#[derive(Debug)]
+struct Placeholder;
+
+impl PressureSolver for Placeholder {
+    fn name(&self) -> &'static str {
+        "placeholder"
+    }
+    fn project(&mut self, _ctx: &mut StepContext<'_>) -> Result<SolveReport, SimError> {
+        Ok(SolveReport::none())
+    }
+}

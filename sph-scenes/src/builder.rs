@@ -1,0 +1,229 @@
+//! From a scene to a running [`Simulation`]: fluid sampling, solids, methods.
+
+use crate::error::SceneError;
+use crate::registry::MethodRegistry;
+use crate::scene::{Motion, Scene, Shape, block_positions, volume_matched_spacing};
+use sph_boundary::{RigidMotion, add_rigid_body, sample_box, sample_box_container, sample_cylinder, sample_sphere};
+use sph_core::{Boundary, CubicSpline, Fluid, Real, Simulation, SimulationConfig, Vec3};
+
+/// A built scene: the simulation and the scene as it runs (every default filled in).
+#[derive(Debug)]
+pub struct BuiltScene {
+    /// The simulation, ready to step.
+    pub simulation: Simulation,
+    /// The scene with the methods' parameters completed by their defaults.
+    pub resolved: Scene,
+}
+
+/// The distance between a wall's first particle layer and the first layer of fluid sampled
+/// up to it, in particle spacings d. An Akinci wall of two layers reads the bulk density at
+/// 1.0 d on a flat face (at 0.96 d it reads 2.6 % above); edges and corners read higher, so
+/// the fluid starts a little farther, where no particle starts compressed.
+pub const WALL_GAP_SPACINGS: Real = 1.04;
+
+/// How far the boundary particles sit behind a solid's physical surface:
+/// `WALL_GAP_SPACINGS d - s / 2`, with `s` the volume-matched spacing (about 1.15 r). Fluid
+/// sampled up to the surface has its first layer `s / 2` in front of it.
+pub fn wall_offset(particle_radius_m: Real) -> Real {
+    WALL_GAP_SPACINGS * 2.0 * particle_radius_m - 0.5 * volume_matched_spacing(particle_radius_m)
+}
+
+fn rigid_motion(m: &Motion) -> RigidMotion {
+    match *m {
+        Motion::Static => RigidMotion::fixed(),
+        Motion::Rotating {
+            center_m,
+            axis,
+            angular_speed_rad_s,
+        } => RigidMotion::rotating(Vec3::from(center_m), Vec3::from(axis), angular_speed_rad_s),
+        Motion::Translating { velocity_m_s } => RigidMotion::translating(Vec3::from(velocity_m_s)),
+        Motion::RotatingTranslating {
+            center_m,
+            axis,
+            angular_speed_rad_s,
+            velocity_m_s,
+        } => RigidMotion {
+            linear_velocity_m_s: Vec3::from(velocity_m_s),
+            ..RigidMotion::rotating(Vec3::from(center_m), Vec3::from(axis), angular_speed_rad_s)
+        },
+    }
+}
+
+/// Samples a shape with boundary particles at spacing `spacing_m = 2r`. The shape's
+/// dimensions are the solid's physical surface; its particles sit [`wall_offset`] behind it,
+/// inside the solid, so that fluid sampled up to a face starts one spacing from the wall
+/// particles, where the first fluid layer's Akinci density matches the bulk.
+pub fn shape_points(shape: &Shape, spacing_m: Real, layers: usize) -> Vec<Vec3> {
+    let r = wall_offset(0.5 * spacing_m);
+    match *shape {
+        Shape::BoxContainer { min, max, open_top, .. } => {
+            let lo = Vec3::from(min) - Vec3::repeat(r);
+            let mut hi = Vec3::from(max) + Vec3::repeat(r);
+            if open_top {
+                hi.y = max[1];
+            }
+            sample_box_container(lo, hi, spacing_m, layers, open_top)
+        }
+        Shape::Box { min, max } => {
+            let lo = Vec3::from(min) + Vec3::repeat(r);
+            let hi = Vec3::from(max) - Vec3::repeat(r);
+            sample_box(lo, hi.sup(&lo), spacing_m, layers)
+        }
+        Shape::Sphere { center_m, radius_m } => {
+            sample_sphere(Vec3::from(center_m), (radius_m - r).max(r), spacing_m, layers)
+        }
+        Shape::Cylinder {
+            base_center_m,
+            axis,
+            radius_m,
+            length_m,
+            caps,
+        } => {
+            let a = Vec3::from(axis).normalize();
+            let (base, length) = if caps {
+                (Vec3::from(base_center_m) + a * r, (length_m - 2.0 * r).max(r))
+            } else {
+                (Vec3::from(base_center_m), length_m)
+            };
+            sample_cylinder(base, a, (radius_m - r).max(r), length, spacing_m, layers, caps)
+        }
+    }
+}
+
+/// The friction weights ([`sph_core::Boundary::friction`]) of a shape's sampled `points`, or
+/// `None` when every particle has friction: a box container's particle is free-slip (0) when
+/// every wall it lies on is one of its `free_slip_faces`, so edges with a wall that has
+/// friction keep it (1).
+pub fn shape_friction(shape: &Shape, points: &[Vec3]) -> Option<Vec<Real>> {
+    let Shape::BoxContainer {
+        min,
+        max,
+        free_slip_faces,
+        ..
+    } = shape
+    else {
+        return None;
+    };
+    if free_slip_faces.is_empty() {
+        return None;
+    }
+    // Wall particles sit about half a spacing behind the inner faces; a particle within
+    // rounding of a face's plane (the rim of an open top) is not on that face.
+    let tolerance = 1e-5 * (0..3).map(|k| max[k] - min[k]).fold(0.0, Real::max);
+    let weights = points
+        .iter()
+        .map(|p| {
+            // The walls a particle lies on: its coordinate is outside the inner box there.
+            let mut has_friction = false;
+            for k in 0..3 {
+                let sides = [(p[k] < min[k] - tolerance, false), (p[k] > max[k] + tolerance, true)];
+                for (outside, upper) in sides {
+                    if outside && !free_slip_faces.iter().any(|f| f.axis_and_side() == (k, upper)) {
+                        has_friction = true;
+                    }
+                }
+            }
+            if has_friction { 1.0 } else { 0.0 }
+        })
+        .collect();
+    Some(weights)
+}
+
+/// Validates a scene and builds its simulation with the registry's methods.
+pub fn build_scene(scene: &Scene, registry: &MethodRegistry) -> Result<BuiltScene, SceneError> {
+    scene.validate()?;
+    let r = scene.particle_radius_m;
+    let kernel = CubicSpline::for_particle_radius(r);
+    let mut fluid = Fluid::new(r, scene.rest_density_kg_m3);
+    for b in &scene.fluid_blocks {
+        let v = Vec3::from(b.velocity_m_s);
+        for p in block_positions(b, r) {
+            fluid.push(p, v);
+        }
+    }
+    let mut boundary = Boundary::new();
+    for (i, s) in scene.solids.iter().enumerate() {
+        let points = shape_points(&s.shape, 2.0 * r, s.layers);
+        let name = if s.name.is_empty() {
+            format!("solid{i}")
+        } else {
+            s.name.clone()
+        };
+        let friction = shape_friction(&s.shape, &points);
+        add_rigid_body(&mut boundary, name, points, &kernel, rigid_motion(&s.motion));
+        if let Some(weights) = friction {
+            let body = boundary.bodies.len() - 1;
+            boundary.set_body_friction(body, &weights).ok_or_else(|| {
+                SceneError::invalid(
+                    format!("solids.{i}.shape"),
+                    "friction weights",
+                    "one weight per sampled particle",
+                )
+            })?;
+        }
+    }
+    let (pressure, pressure_spec) = registry.build_pressure(&scene.pressure, "pressure")?;
+    let (turbulence, turbulence_spec) = registry.build_turbulence(&scene.turbulence, "turbulence")?;
+    let config = SimulationConfig {
+        gravity_m_s2: Vec3::from(scene.gravity_m_s2),
+        viscosity_m2_s: scene.viscosity.kinematic_m2_s,
+        boundary_viscosity_m2_s: scene.viscosity.boundary_m2_s,
+        time_step: scene.time_step_config(),
+        domain: Some(scene.domain.aabb()),
+        floor_height_m: scene.floor_height_m,
+        seed: scene.seed,
+        ..SimulationConfig::default()
+    };
+    let simulation = Simulation::new(fluid, boundary, config, pressure, turbulence)?;
+    let mut resolved = scene.clone();
+    resolved.pressure = pressure_spec;
+    resolved.turbulence = turbulence_spec;
+    Ok(BuiltScene { simulation, resolved })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Free-slip side walls: the particles of the z walls have no friction, the floor's and
+    /// the end walls' keep it, and so do the edges where a z wall meets them; without
+    /// `free_slip_faces` every particle has friction.
+    #[test]
+    fn free_slip_faces_take_the_friction_off_their_walls_only() {
+        let shape = |faces: Vec<crate::scene::BoxFace>| Shape::BoxContainer {
+            min: [0.0, 0.0, 0.0],
+            max: [0.2, 0.1, 0.04],
+            open_top: true,
+            free_slip_faces: faces,
+        };
+        use crate::scene::BoxFace::{ZMax, ZMin};
+        let slip = shape(vec![ZMin, ZMax]);
+        let points = shape_points(&slip, 0.01, 2);
+        let weights = shape_friction(&slip, &points).expect("weights for free-slip faces");
+        assert_eq!(weights.len(), points.len());
+        let (mut slip_count, mut floor_count) = (0, 0);
+        for (p, &w) in points.iter().zip(&weights) {
+            let on_side = p.z < -1e-4 || p.z > 0.04 + 1e-4;
+            let on_other = p.x < -1e-4 || p.x > 0.2 + 1e-4 || p.y < -1e-4;
+            let expected = if on_side && !on_other { 0.0 } else { 1.0 };
+            assert_eq!(w, expected, "particle at {p:?}");
+            slip_count += usize::from(w == 0.0);
+            floor_count += usize::from(p.y < 0.0 && !on_side);
+        }
+        assert!(
+            slip_count > 100 && floor_count > 100,
+            "{slip_count} slip, {floor_count} floor"
+        );
+        assert_eq!(shape_friction(&shape(Vec::new()), &points), None);
+        // The weights reach the simulation's boundary through the scene.
+        let registry = MethodRegistry::with_builtins();
+        let mut scene = crate::builtin::builtin_scene("hydrostatic").expect("built-in scene");
+        if let Shape::BoxContainer { free_slip_faces, .. } = &mut scene.solids[0].shape {
+            *free_slip_faces = vec![ZMin, ZMax];
+        }
+        let built = build_scene(&scene, &registry).expect("scene builds");
+        let friction = &built.simulation.boundary.friction;
+        assert_eq!(friction.len(), built.simulation.boundary.len());
+        assert!(friction.contains(&0.0) && friction.contains(&1.0));
+    }
+}

@@ -1,0 +1,364 @@
+//! The `sph` command line (clap derive). [`main_with_registry`] is public so that a
+//! downstream crate can ship the same program with its own methods registered.
+
+use crate::builder::build_scene;
+use crate::builtin::{BUILTIN_SCENES, builtin_scene};
+use crate::error::SceneError;
+use crate::output::FrameFormat;
+use crate::overrides::apply_override;
+use crate::registry::MethodRegistry;
+use crate::runner::{ProgressMode, RunOptions, run_scene};
+use crate::scene::{MethodSpec, Scene};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Turbulent free-surface liquids with SPH: MCVSPH and the methods it is compared with.
+#[derive(Debug, Parser)]
+#[command(name = "sph", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// List the built-in scenes with their particle counts, or print one as JSON.
+    Scenes {
+        /// Print this scene's JSON (edit it and run it with `sph run FILE.json`).
+        #[arg(long, value_name = "NAME")]
+        dump: Option<String>,
+    },
+    /// List the registered pressure solvers and turbulence models.
+    Methods,
+    /// Run a scene and write metrics.csv, scene.json and particle frames.
+    Run(RunArgs),
+    /// Run one scene with several methods and compare the paper's measures.
+    Compare(CompareArgs),
+}
+
+/// The options of `sph compare`.
+#[derive(Debug, clap::Args)]
+pub struct CompareArgs {
+    /// A built-in scene name or a scene JSON file.
+    pub scene: String,
+    /// Pressure solvers (comma-separated); every one runs under every turbulence model.
+    #[arg(long, default_value = "dfsph", value_delimiter = ',')]
+    pub pressure: Vec<String>,
+    /// Turbulence models (comma-separated); the first pair is the baseline of the ratios.
+    #[arg(
+        long,
+        default_value = "none,mcvsph,micropolar,vrsph,confinement",
+        value_delimiter = ','
+    )]
+    pub turbulence: Vec<String>,
+    /// Simulated duration (s); default the scene's.
+    #[arg(long, conflicts_with = "steps")]
+    pub duration: Option<f64>,
+    /// Run this many steps instead of a duration.
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Override one scene key, as for `sph run`.
+    #[arg(long = "set", value_name = "PATH=JSON")]
+    pub set: Vec<String>,
+    /// Output directory; default `out/compare-SCENE`.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads.
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+fn compare(args: &CompareArgs, registry: &MethodRegistry) -> Result<(), SceneError> {
+    let (mut doc, origin) = load_scene_document(&args.scene)?;
+    for spec in &args.set {
+        apply_override(&mut doc, spec)?;
+    }
+    let scene = Scene::from_value(doc, &origin)?;
+    scene.validate()?;
+    let mut methods = Vec::new();
+    for p in &args.pressure {
+        for t in &args.turbulence {
+            methods.push((p.clone(), t.clone()));
+        }
+    }
+    let name = if scene.name.is_empty() {
+        "scene".to_owned()
+    } else {
+        scene.name.clone()
+    };
+    let duration = if args.steps.is_some() {
+        f64::INFINITY
+    } else {
+        args.duration.unwrap_or(scene.duration_s as f64)
+    };
+    let runs = crate::compare::compare_methods(&scene, registry, &methods, duration, args.steps, |label| {
+        eprintln!("sph compare: {name} with {label} ...");
+    })?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("compare-{name}")));
+    crate::compare::write_comparison(&out, &name, &runs)?;
+    println!("{}", crate::compare::comparison_markdown(&name, &runs));
+    eprintln!("sph compare: written to {}", out.display());
+    Ok(())
+}
+
+/// The options of `sph run`.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// A built-in scene name (see `sph scenes`) or a scene JSON file.
+    pub scene: String,
+    /// Pressure solver (e.g. dfsph, iisph, wcsph); keeps the scene's parameters when the
+    /// scene already uses this solver.
+    #[arg(long)]
+    pub pressure: Option<String>,
+    /// Turbulence model (e.g. none, mcvsph, micropolar, vrsph, confinement).
+    #[arg(long)]
+    pub turbulence: Option<String>,
+    /// Simulated duration (s); default the scene's.
+    #[arg(long, conflicts_with = "steps")]
+    pub duration: Option<f64>,
+    /// Run this many steps instead of a duration.
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Particle radius (m); default the scene's.
+    #[arg(long)]
+    pub radius: Option<f64>,
+    /// Seed of every random choice.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output directory; default `out/SCENE`.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Particle frames per simulated second (0: none).
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    /// Frame formats, comma-separated: `ply` (binary little-endian PLY).
+    #[arg(long, default_value = "ply", value_name = "LIST")]
+    pub format: String,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Stop with an error (exit status 1) when a solver reaches its iteration limit without
+    /// reaching its tolerance; the message names the solver, the stage, the step and the error.
+    #[arg(long)]
+    pub strict: bool,
+    /// Override one scene key by its dotted path, e.g. `--set fluid_blocks.0.velocity_m_s=[1,0,0]`.
+    #[arg(long = "set", value_name = "PATH=JSON")]
+    pub set: Vec<String>,
+}
+
+/// Loads a scene argument as a JSON document: a built-in name or a `.json` file.
+pub fn load_scene_document(arg: &str) -> Result<(serde_json::Value, String), SceneError> {
+    if let Some(scene) = builtin_scene(arg) {
+        let value = serde_json::to_value(&scene).map_err(|e| SceneError::Parse {
+            origin: arg.to_owned(),
+            key: ".".into(),
+            message: e.to_string(),
+        })?;
+        return Ok((value, arg.to_owned()));
+    }
+    let path = PathBuf::from(arg);
+    if !arg.ends_with(".json") && !path.exists() {
+        return Err(SceneError::UnknownScene {
+            name: arg.to_owned(),
+            known: BUILTIN_SCENES.iter().map(|s| s.to_string()).collect(),
+        });
+    }
+    let text = std::fs::read_to_string(&path).map_err(|source| SceneError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    let de = &mut serde_json::Deserializer::from_str(&text);
+    let value: serde_json::Value =
+        serde_path_to_error::deserialize(de).map_err(|e| crate::error::parse_error(arg, e))?;
+    Ok((value, arg.to_owned()))
+}
+
+/// Applies the run options that change the scene (`--set`, `--pressure`, ...).
+pub fn scene_for_run(args: &RunArgs) -> Result<(Scene, String), SceneError> {
+    let (mut doc, origin) = load_scene_document(&args.scene)?;
+    // A method named on the command line replaces the scene's (keeping its parameters when it
+    // is the same method); `--set` applies after, so it can tune the method chosen here.
+    for (key, chosen) in [("pressure", &args.pressure), ("turbulence", &args.turbulence)] {
+        let Some(name) = chosen else { continue };
+        let same = doc.get(key).and_then(|m| m.get("type")).and_then(|t| t.as_str()) == Some(name.as_str());
+        if !same {
+            if let Some(map) = doc.as_object_mut() {
+                map.insert(
+                    key.to_owned(),
+                    serde_json::to_value(MethodSpec::named(name)).unwrap_or_default(),
+                );
+            }
+        }
+    }
+    for spec in &args.set {
+        apply_override(&mut doc, spec)?;
+    }
+    let mut scene = Scene::from_value(doc, &origin)?;
+    if let Some(d) = args.duration {
+        scene.duration_s = d as sph_core::Real;
+    }
+    if let Some(r) = args.radius {
+        scene.particle_radius_m = r as sph_core::Real;
+    }
+    if let Some(s) = args.seed {
+        scene.seed = s;
+    }
+    let name = if scene.name.is_empty() {
+        PathBuf::from(&args.scene)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "scene".into())
+    } else {
+        scene.name.clone()
+    };
+    Ok((scene, name))
+}
+
+fn run(args: &RunArgs, registry: &MethodRegistry) -> Result<(), SceneError> {
+    if !(args.fps >= 0.0 && args.fps.is_finite()) {
+        return Err(SceneError::invalid(
+            "--fps",
+            args.fps,
+            "a non-negative number of frames per second",
+        ));
+    }
+    let formats = FrameFormat::parse_list("--format", &args.format)?;
+    let (scene, name) = scene_for_run(args)?;
+    // Everything is validated and built before the output directory is created.
+    let mut built = build_scene(&scene, registry)?;
+    built.simulation.set_strict_solver_limits(args.strict);
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&name));
+    let opts = RunOptions {
+        out_dir: Some(out.clone()),
+        frames_per_second: args.fps,
+        formats,
+        max_steps: args.steps,
+        duration_s: if args.steps.is_some() {
+            f64::INFINITY
+        } else {
+            scene.duration_s as f64
+        },
+        progress: if args.quiet {
+            ProgressMode::Quiet
+        } else {
+            ProgressMode::Auto
+        },
+        keep_metrics: false,
+    };
+    let fluid = built.simulation.fluid.len();
+    let boundary = built.simulation.boundary.len();
+    if !args.quiet {
+        eprintln!(
+            "sph: {name}: {fluid} fluid and {boundary} boundary particles, pressure {}, turbulence {} -> {}",
+            built.resolved.pressure.kind,
+            built.resolved.turbulence.kind,
+            out.display()
+        );
+    }
+    let summary = run_scene(&mut built, &opts, |_, _| {})?;
+    if !args.quiet {
+        let rate = summary.steps as f64 * fluid as f64 / summary.wall_s.max(1e-9);
+        eprintln!(
+            "sph: done: {} steps, {:.4} s simulated in {:.2} s wall ({:.3} M particle-steps/s), {} frames, {} particles left the domain",
+            summary.steps,
+            summary.simulated_s,
+            summary.wall_s,
+            rate * 1e-6,
+            summary.frames_written,
+            summary.removed_particles
+        );
+    }
+    Ok(())
+}
+
+fn list_scenes() -> Result<(), SceneError> {
+    println!("{:<18} {:>14}  description", "scene", "fluid particles");
+    for name in BUILTIN_SCENES {
+        let scene = builtin_scene(name).ok_or_else(|| SceneError::UnknownScene {
+            name: name.to_string(),
+            known: vec![],
+        })?;
+        let count: usize = scene
+            .fluid_blocks
+            .iter()
+            .map(|b| crate::scene::block_particle_count(b, scene.particle_radius_m))
+            .sum();
+        let what = match *name {
+            "hydrostatic" => "still water in a tank (validation: pressure against rho0 g depth)",
+            "dam-break" => "Martin and Moyce (1952) square column collapse, 40 particles across",
+            "dam-break-cube" => "1 m water cube in a closed 4 x 3 x 1.5 m box (benchmark)",
+            _ => "",
+        };
+        println!("{name:<18} {count:>14}  {what}");
+    }
+    Ok(())
+}
+
+fn dispatch(cli: Cli, registry: &MethodRegistry) -> Result<(), SceneError> {
+    match cli.command {
+        Command::Scenes { dump: Some(name) } => {
+            let scene = builtin_scene(&name).ok_or_else(|| SceneError::UnknownScene {
+                name: name.clone(),
+                known: BUILTIN_SCENES.iter().map(|s| s.to_string()).collect(),
+            })?;
+            println!("{}", scene.to_json());
+            Ok(())
+        }
+        Command::Scenes { dump: None } => list_scenes(),
+        Command::Methods => {
+            println!("pressure solvers (--pressure, {{\"pressure\": {{\"type\": ...}}}}):");
+            for (n, d) in registry.pressure_descriptions() {
+                println!("  {n:<18} {d}");
+            }
+            println!("turbulence models (--turbulence, {{\"turbulence\": {{\"type\": ...}}}}):");
+            for (n, d) in registry.turbulence_descriptions() {
+                println!("  {n:<18} {d}");
+            }
+            Ok(())
+        }
+        Command::Compare(args) => with_threads(args.threads, || compare(&args, registry)),
+        Command::Run(args) => with_threads(args.threads, || run(&args, registry)),
+    }
+}
+
+fn with_threads(
+    threads: Option<usize>,
+    work: impl FnOnce() -> Result<(), SceneError> + Send,
+) -> Result<(), SceneError> {
+    match threads {
+        Some(0) => Err(SceneError::invalid("--threads", 0, "at least 1")),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| SceneError::invalid("--threads", n, format!("a thread count the system allows ({e})")))?
+            .install(work),
+        None => work(),
+    }
+}
+
+/// The whole `sph` program with the methods of `registry`. Exit status 2 for bad input
+/// (unknown keys, out-of-range values, missing files), 1 for a run that failed (a diverging
+/// state, a solver limit under `--strict`, a write error).
+pub fn main_with_registry(registry: MethodRegistry) -> ExitCode {
+    let cli = Cli::parse();
+    match dispatch(cli, &registry) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sph: error: {e}");
+            if e.is_input_error() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}

@@ -1,0 +1,85 @@
+//! The step allocates nothing after the first steps: neighbour lists and scratch buffers
+//! are reused (`docs/architecture.md` section 11). A counting global allocator checks it.
+
+use sph_scenes::{MethodRegistry, build_scene, builtin_scene};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct CountingAllocator;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards to the system allocator, only counting calls.
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+/// The counter is global: the tests of this file take turns, so that none counts another's
+/// allocations.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Steps `turbulence` under `solver` on the dam break: `warm` steps, then counts the
+/// allocations of `counted` more (a reorder every 4 steps among them).
+fn allocations_after_warm_up(solver: &str, turbulence: &str, warm: usize, counted: usize) -> usize {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let registry = MethodRegistry::with_builtins();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let mut scene = builtin_scene("dam-break").unwrap();
+    scene.pressure = sph_scenes::scene::MethodSpec::named(solver);
+    scene.turbulence = sph_scenes::scene::MethodSpec::named(turbulence);
+    let mut built = build_scene(&scene, &registry).unwrap();
+    let sim = &mut built.simulation;
+    pool.install(|| {
+        for _ in 0..warm {
+            sim.step().unwrap();
+        }
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        for _ in 0..counted {
+            sim.step().unwrap();
+        }
+        ALLOCATIONS.load(Ordering::SeqCst) - before
+    })
+}
+
+#[test]
+fn steps_allocate_nothing_after_warm_up() {
+    for solver in ["dfsph", "iisph", "wcsph"] {
+        let counted = allocations_after_warm_up(solver, "none", 20, 40);
+        assert_eq!(counted, 0, "{solver}: {counted} allocations in 40 steps after warm-up");
+    }
+}
+
+/// The same for every turbulence model under DFSPH (the full Biot-Savart sum over its
+/// O(N^2) pairs for fewer steps).
+#[test]
+fn turbulence_models_allocate_nothing_after_warm_up() {
+    for (model, warm, counted) in [
+        ("mcvsph", 20, 24),
+        ("micropolar", 20, 24),
+        ("vrsph", 20, 24),
+        ("confinement", 20, 24),
+        ("full_biot_savart", 6, 5),
+    ] {
+        let n = allocations_after_warm_up("dfsph", model, warm, counted);
+        assert_eq!(
+            n, 0,
+            "dfsph + {model}: {n} allocations in {counted} steps after warm-up"
+        );
+    }
+}

@@ -1,0 +1,472 @@
+//! The Biot-Savart velocity of vortex particles: Eqs. (14) and (24) to (28) of Ye et al.
+//! (Monte Carlo Vortical SPH, CGF 2024), `docs/methods.md` section 10.
+//!
+//! Three parts, so that the summation can change without touching the models:
+//! - [`VortexParticles`]: positions and strengths `s_k = V_k omega_hat_k` (weight folded
+//!   in) in structure-of-arrays form, padded to blocks of [`LANES`];
+//! - [`BiotSavartSummation`]: the sum `u_i = (1 / 4 pi) sum_k s_k x (x_i - x_k) / (|x_i - x_k|^2 + eps^2)^(3/2)`
+//!   at a set of targets, with the Rosenhead-Moore core radius `eps` (`eps -> 0` gives
+//!   Eq. (26)); [`DirectSummation`] is the exact `O(targets x vortices)` sum, a tree code can
+//!   implement the same trait later;
+//! - [`MonteCarloBiotSavart`]: builds the vortex particles from a vorticity loss at a set of
+//!   particles (the smoothing of Eq. (28) and the volumes of Eq. (24)) and evaluates their
+//!   velocity with its summation. MCVSPH uses it with its random subset, the full
+//!   Biot-Savart baseline with every particle.
+
+use rayon::prelude::*;
+use sph_core::real::PI;
+use sph_core::{Avx2, Fluid, Neighborhood, Real, SimError, Vec3};
+
+/// The block width of the direct sum: 8 lanes of f32 fill one AVX2 register. The
+/// accumulation order depends only on this constant, never on the instruction set, so the
+/// result is bit-identical on every x86-64 machine and for any thread count.
+pub const LANES: usize = 8;
+
+/// Targets per parallel work item of the direct sum.
+const TARGET_CHUNK: usize = 64;
+
+/// Vortex particles in structure-of-arrays form: positions `x_k` (m) and strengths
+/// `s_k = V_k omega_hat_k` (m^3/s, the volume of Eq. (24) folded in).
+///
+/// The arrays are padded to a multiple of [`LANES`] with zero-strength entries at the
+/// origin, which contribute exactly nothing to any sum.
+#[derive(Clone, Debug, Default)]
+pub struct VortexParticles {
+    x: Vec<Real>,
+    y: Vec<Real>,
+    z: Vec<Real>,
+    sx: Vec<Real>,
+    sy: Vec<Real>,
+    sz: Vec<Real>,
+    len: usize,
+}
+
+/// Borrowed padded arrays of [`VortexParticles`], for summation kernels.
+#[derive(Clone, Copy, Debug)]
+pub struct VortexArrays<'a> {
+    /// x coordinates (m), padded.
+    pub x: &'a [Real],
+    /// y coordinates (m), padded.
+    pub y: &'a [Real],
+    /// z coordinates (m), padded.
+    pub z: &'a [Real],
+    /// x components of the strengths (m^3/s), padded with zeros.
+    pub sx: &'a [Real],
+    /// y components of the strengths (m^3/s), padded with zeros.
+    pub sy: &'a [Real],
+    /// z components of the strengths (m^3/s), padded with zeros.
+    pub sz: &'a [Real],
+}
+
+impl VortexParticles {
+    /// No vortex particle.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Removes every vortex particle, keeping the allocation.
+    pub fn clear(&mut self) {
+        for a in [
+            &mut self.x,
+            &mut self.y,
+            &mut self.z,
+            &mut self.sx,
+            &mut self.sy,
+            &mut self.sz,
+        ] {
+            a.clear();
+        }
+        self.len = 0;
+    }
+
+    /// Adds a vortex particle at `position_m` with strength `strength_m3_s` (`V_k omega_hat_k`).
+    pub fn push(&mut self, position_m: Vec3, strength_m3_s: Vec3) {
+        if self.len == self.x.len() {
+            for a in [
+                &mut self.x,
+                &mut self.y,
+                &mut self.z,
+                &mut self.sx,
+                &mut self.sy,
+                &mut self.sz,
+            ] {
+                a.resize(a.len() + LANES, 0.0);
+            }
+        }
+        let k = self.len;
+        self.x[k] = position_m.x;
+        self.y[k] = position_m.y;
+        self.z[k] = position_m.z;
+        self.sx[k] = strength_m3_s.x;
+        self.sy[k] = strength_m3_s.y;
+        self.sz[k] = strength_m3_s.z;
+        self.len += 1;
+    }
+
+    /// The number of vortex particles (padding excluded).
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether there is no vortex particle.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Vortex particle `k`'s position (m).
+    pub fn position(&self, k: usize) -> Vec3 {
+        Vec3::new(self.x[k], self.y[k], self.z[k])
+    }
+
+    /// Vortex particle `k`'s strength `V_k omega_hat_k` (m^3/s).
+    pub fn strength(&self, k: usize) -> Vec3 {
+        Vec3::new(self.sx[k], self.sy[k], self.sz[k])
+    }
+
+    /// The padded arrays (length a multiple of [`LANES`]).
+    pub fn arrays(&self) -> VortexArrays<'_> {
+        VortexArrays {
+            x: &self.x,
+            y: &self.y,
+            z: &self.z,
+            sx: &self.sx,
+            sy: &self.sy,
+            sz: &self.sz,
+        }
+    }
+}
+
+/// A way to evaluate the regularised Biot-Savart sum of vortex particles at targets
+/// (Eq. (26) with the Rosenhead-Moore kernel):
+///
+/// `out[i] = (1 / 4 pi) sum_k s_k x (t_i - x_k) / (|t_i - x_k|^2 + eps^2)^(3/2)`,
+///
+/// where `eps` is the core radius. A vortex particle at exactly a target's position
+/// contributes nothing (this is the `k != i` of Eq. (27)). Implementations must give the
+/// same result for any thread count.
+pub trait BiotSavartSummation: Send + Sync + std::fmt::Debug {
+    /// A short name (`direct`, ...).
+    fn name(&self) -> &'static str;
+
+    /// Writes the velocity induced at each target into `out` (m/s); `out` and `targets`
+    /// have the same length (extra entries of the longer one are left alone).
+    fn velocities(&mut self, vortices: &VortexParticles, targets: &[Vec3], core_radius_m: Real, out: &mut [Vec3]);
+}
+
+/// The exact sum, `O(targets x vortices)`: parallel over targets, vortices in blocks of
+/// [`LANES`] so that the inner loop compiles to 8-lane AVX2 arithmetic (selected at run
+/// time; a portable build of the same code runs elsewhere, with the same result).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct DirectSummation;
+
+impl DirectSummation {
+    /// The direct sum.
+    pub fn new() -> Self {
+        Self
+    }
+}
+
+impl BiotSavartSummation for DirectSummation {
+    fn name(&self) -> &'static str {
+        "direct"
+    }
+
+    fn velocities(&mut self, vortices: &VortexParticles, targets: &[Vec3], core_radius_m: Real, out: &mut [Vec3]) {
+        direct_sum(vortices.arrays(), targets, core_radius_m, out, Avx2::detect());
+    }
+}
+
+/// The direct sum, with the AVX2 build (when `avx2` proves the CPU has it) or the portable one.
+fn direct_sum(v: VortexArrays<'_>, targets: &[Vec3], core_radius_m: Real, out: &mut [Vec3], avx2: Option<Avx2>) {
+    let eps2 = core_radius_m * core_radius_m;
+    out.par_chunks_mut(TARGET_CHUNK)
+        .zip(targets.par_chunks(TARGET_CHUNK))
+        .for_each(|(o, t)| {
+            #[cfg(target_arch = "x86_64")]
+            if let Some(_proof) = avx2 {
+                // SAFETY: an `Avx2` exists only when the CPU reports AVX2 (`Avx2::detect`).
+                unsafe { sum_chunk_avx2(v, t, o, eps2) };
+                return;
+            }
+            let _ = avx2;
+            sum_chunk(v, t, o, eps2);
+        });
+}
+
+/// [`sum_chunk`] compiled for AVX2 (8-lane f32 registers).
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sum_chunk_avx2(v: VortexArrays<'_>, targets: &[Vec3], out: &mut [Vec3], eps2: Real) {
+    sum_chunk(v, targets, out, eps2);
+}
+
+/// The Biot-Savart velocity at each target of a chunk.
+#[inline(always)]
+fn sum_chunk(v: VortexArrays<'_>, targets: &[Vec3], out: &mut [Vec3], eps2: Real) {
+    for (o, t) in out.iter_mut().zip(targets) {
+        *o = sum_at(v, t.x, t.y, t.z, eps2) * (1.0 / (4.0 * PI));
+    }
+}
+
+/// `sum_k s_k x (t - x_k) / (|t - x_k|^2 + eps^2)^(3/2)` over padded arrays, one
+/// accumulator per lane, then a fixed-order horizontal sum. No branch in the inner loop: the
+/// zero-distance case is a select (it only matters for `eps = 0`; with `eps > 0` the cross
+/// product with a zero distance is exactly zero anyway).
+#[inline(always)]
+fn sum_at(v: VortexArrays<'_>, tx: Real, ty: Real, tz: Real, eps2: Real) -> Vec3 {
+    let mut ax = [0.0 as Real; LANES];
+    let mut ay = [0.0 as Real; LANES];
+    let mut az = [0.0 as Real; LANES];
+    let blocks =
+        v.x.chunks_exact(LANES)
+            .zip(v.y.chunks_exact(LANES))
+            .zip(v.z.chunks_exact(LANES))
+            .zip(v.sx.chunks_exact(LANES))
+            .zip(v.sy.chunks_exact(LANES))
+            .zip(v.sz.chunks_exact(LANES));
+    for (((((x, y), z), sx), sy), sz) in blocks {
+        for l in 0..LANES {
+            let dx = tx - x[l];
+            let dy = ty - y[l];
+            let dz = tz - z[l];
+            let r2 = dx * dx + dy * dy + dz * dz + eps2;
+            let inv = 1.0 / (r2 * r2.sqrt());
+            let inv = if r2 > 0.0 { inv } else { 0.0 };
+            ax[l] += (sy[l] * dz - sz[l] * dy) * inv;
+            ay[l] += (sz[l] * dx - sx[l] * dz) * inv;
+            az[l] += (sx[l] * dy - sy[l] * dx) * inv;
+        }
+    }
+    Vec3::new(horizontal_sum(&ax), horizontal_sum(&ay), horizontal_sum(&az))
+}
+
+/// A fixed-order pairwise sum of the lanes.
+#[inline(always)]
+fn horizontal_sum(a: &[Real; LANES]) -> Real {
+    ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7]))
+}
+
+/// How the volume `V_k` of each vortex particle of Eq. (24) is set.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum VortexVolume {
+    /// The same volume for every vortex particle (m^3): MCVSPH's `c V0 N_f / N`, the
+    /// Monte Carlo weight of Eq. (27) (`docs/methods.md` section 10).
+    Uniform(Real),
+    /// `coefficient x V_k` with the particle's SPH volume `V_k = m / rho_k`: the full
+    /// Biot-Savart sum over every particle.
+    ParticleVolume(Real),
+}
+
+/// The smoothed vorticity loss of Eq. (28) at particle `k`:
+/// `omega_hat_k = V_k loss_k W(0) + sum_j V_j loss_j W_kj` (fluid neighbours; boundary
+/// particles carry no loss).
+#[inline]
+pub fn smoothed_loss_at(k: usize, fluid: &Fluid, nb: &Neighborhood, w_zero: Real, loss: &[Vec3]) -> Vec3 {
+    let m = fluid.particle_mass();
+    let rho = &fluid.densities;
+    let mut s = loss[k] * ((m / rho[k]) * w_zero);
+    for p in nb.fluid.range(k) {
+        let j = nb.fluid.indices[p] as usize;
+        s += loss[j] * ((m / rho[j]) * nb.fluid.kernel[p]);
+    }
+    s
+}
+
+/// The Monte Carlo Biot-Savart velocity of a vorticity loss (Eqs. (24) to (28)): vortex
+/// particles at a set of fluid particles carry the smoothed loss of Eq. (28) times a volume,
+/// and their regularised Biot-Savart velocity is summed by an interchangeable
+/// [`BiotSavartSummation`].
+#[derive(Debug)]
+pub struct MonteCarloBiotSavart {
+    summation: Box<dyn BiotSavartSummation>,
+    vortices: VortexParticles,
+    smoothed: Vec<Vec3>,
+}
+
+impl Default for MonteCarloBiotSavart {
+    fn default() -> Self {
+        Self::new(Box::new(DirectSummation))
+    }
+}
+
+impl MonteCarloBiotSavart {
+    /// With the given summation.
+    pub fn new(summation: Box<dyn BiotSavartSummation>) -> Self {
+        Self {
+            summation,
+            vortices: VortexParticles::new(),
+            smoothed: Vec::new(),
+        }
+    }
+
+    /// The summation's name.
+    pub fn summation_name(&self) -> &'static str {
+        self.summation.name()
+    }
+
+    /// The vortex particles of the last [`build_vortices`](Self::build_vortices).
+    pub fn vortices(&self) -> &VortexParticles {
+        &self.vortices
+    }
+
+    /// Builds one vortex particle at each fluid particle of `samples` (indices, each below
+    /// `fluid.len()`), carrying the smoothed loss of Eq. (28) times the volume of Eq. (24).
+    pub fn build_vortices(
+        &mut self,
+        fluid: &Fluid,
+        nb: &Neighborhood,
+        w_zero: Real,
+        loss: &[Vec3],
+        samples: &[u32],
+        volume: VortexVolume,
+    ) -> Result<(), SimError> {
+        let n = fluid.len();
+        if loss.len() != n || nb.fluid.num_particles() != n {
+            return Err(SimError::invalid(
+                "vorticity_loss",
+                format!("{} values and {} neighbour lists", loss.len(), nb.fluid.num_particles()),
+                format!("one per fluid particle ({n})"),
+            ));
+        }
+        if let Some(&bad) = samples.iter().find(|&&k| k as usize >= n) {
+            return Err(SimError::invalid(
+                "vortex_samples",
+                bad,
+                format!("particle indices below {n}"),
+            ));
+        }
+        self.smoothed.resize(samples.len(), Vec3::zeros());
+        let m = fluid.particle_mass();
+        self.smoothed
+            .par_iter_mut()
+            .zip(samples.par_iter())
+            .for_each(|(s, &k)| {
+                let k = k as usize;
+                let v = match volume {
+                    VortexVolume::Uniform(v) => v,
+                    VortexVolume::ParticleVolume(c) => c * (m / fluid.densities[k]),
+                };
+                *s = smoothed_loss_at(k, fluid, nb, w_zero, loss) * v;
+            });
+        self.vortices.clear();
+        for (&k, s) in samples.iter().zip(&self.smoothed) {
+            self.vortices.push(fluid.positions[k as usize], *s);
+        }
+        Ok(())
+    }
+
+    /// The Biot-Savart velocity of the vortex particles at every target (Eqs. (26), (27)),
+    /// with Rosenhead-Moore core radius `core_radius_m`.
+    pub fn velocities(&mut self, targets: &[Vec3], core_radius_m: Real, out: &mut [Vec3]) {
+        self.summation.velocities(&self.vortices, targets, core_radius_m, out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    fn random_vortices(n: usize, seed: u64) -> VortexParticles {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        let mut v = VortexParticles::new();
+        for _ in 0..n {
+            let p = Vec3::new(rng.random(), rng.random(), rng.random());
+            let s = Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
+            v.push(p, s);
+        }
+        v
+    }
+
+    /// The oracle: a plain f64 loop over the unpadded particles.
+    fn reference(v: &VortexParticles, t: &Vec3, eps: f64) -> [f64; 3] {
+        let mut u = [0.0f64; 3];
+        for k in 0..v.len() {
+            let x = v.position(k);
+            let s = v.strength(k);
+            let d = [(t.x - x.x) as f64, (t.y - x.y) as f64, (t.z - x.z) as f64];
+            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + eps * eps;
+            if r2 == 0.0 {
+                continue;
+            }
+            let inv = 1.0 / (r2 * r2.sqrt());
+            let s = [s.x as f64, s.y as f64, s.z as f64];
+            u[0] += (s[1] * d[2] - s[2] * d[1]) * inv;
+            u[1] += (s[2] * d[0] - s[0] * d[2]) * inv;
+            u[2] += (s[0] * d[1] - s[1] * d[0]) * inv;
+        }
+        u.map(|c| c / (4.0 * std::f64::consts::PI))
+    }
+
+    #[test]
+    fn padding_keeps_blocks_full_and_contributes_nothing() {
+        let v = random_vortices(13, 1);
+        assert_eq!(v.len(), 13);
+        assert_eq!(v.arrays().x.len(), 16);
+        assert!(v.arrays().sx[13..].iter().all(|&s| s == 0.0));
+    }
+
+    #[test]
+    fn direct_sum_matches_an_f64_oracle() {
+        let v = random_vortices(203, 2);
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(9);
+        let mut targets: Vec<Vec3> = (0..150)
+            .map(|_| Vec3::new(rng.random(), rng.random(), rng.random()))
+            .collect();
+        // Targets on vortex particles: their own contribution must vanish (k != i).
+        targets.push(v.position(0));
+        targets.push(v.position(200));
+        for eps in [0.0, 0.02, 0.1] {
+            let mut out = vec![Vec3::zeros(); targets.len()];
+            DirectSummation.velocities(&v, &targets, eps as Real, &mut out);
+            for (t, o) in targets.iter().zip(&out) {
+                let r = reference(&v, t, eps);
+                let scale = r.iter().map(|c| c.abs()).fold(0.0, f64::max).max(1e-3);
+                for c in 0..3 {
+                    let tol = if cfg!(feature = "f64") { 1e-10 } else { 2e-4 };
+                    assert!(
+                        (o[c] as f64 - r[c]).abs() < tol * scale,
+                        "eps {eps}, component {c}: {} vs {}",
+                        o[c],
+                        r[c]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn simd_and_portable_builds_agree_bit_for_bit() {
+        let v = random_vortices(333, 3);
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(4);
+        let targets: Vec<Vec3> = (0..500)
+            .map(|_| Vec3::new(rng.random(), rng.random(), rng.random()))
+            .collect();
+        let mut a = vec![Vec3::zeros(); targets.len()];
+        let mut b = vec![Vec3::zeros(); targets.len()];
+        direct_sum(v.arrays(), &targets, 0.02, &mut a, None);
+        direct_sum(v.arrays(), &targets, 0.02, &mut b, Avx2::detect());
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn a_single_blob_gives_the_rosenhead_moore_swirl() {
+        // One vortex of strength s along z at the origin: u = s x r / (4 pi (r^2 + eps^2)^(3/2)).
+        let mut v = VortexParticles::new();
+        v.push(Vec3::zeros(), Vec3::new(0.0, 0.0, 2.0));
+        let eps: Real = 0.1;
+        let t = [Vec3::new(0.3, 0.0, 0.0)];
+        let mut out = [Vec3::zeros()];
+        DirectSummation.velocities(&v, &t, eps, &mut out);
+        let expected = 2.0 * 0.3 / (4.0 * PI * (0.09 + 0.01 as Real).powf(1.5));
+        assert!(out[0].x.abs() < 1e-7 && out[0].z.abs() < 1e-7);
+        assert!(
+            (out[0].y - expected).abs() < 1e-5 * expected,
+            "{:?} vs {expected}",
+            out[0]
+        );
+    }
+}

@@ -1,0 +1,348 @@
+//! MCVSPH, Monte Carlo Vortical SPH (Ye et al., Computer Graphics Forum 2024), Alg. 2:
+//! the vorticity that the pressure projection destroys is measured as the vorticity loss
+//! (Alg. 1, Eqs. (18) to (22)), carried by vortex particles on a fixed random subset of the
+//! fluid particles (pre-sampling, Eq. (24)), smoothed (Eq. (28)), and its Biot-Savart
+//! velocity, estimated by Monte Carlo (Eqs. (26), (27)), is added back (Eq. (29)):
+//!
+//! `u_corr_i = (c V0 N_f / N) (1 / 4 pi) sum_{k in samples, k != i} omega_hat_k x (x_i - x_k) / (|x_i - x_k|^2 + eps^2)^(3/2)`
+//!
+//! With `c = 1` this is the unbiased uniform-sampling estimator of the full Biot-Savart sum
+//! over the fluid (with every particle's volume taken as the rest volume `V0`); `c` scales
+//! it (`docs/methods.md` section 10).
+//!
+//! The parameters are three blocks, the last two shared with [`crate::FullBiotSavartModel`]
+//! (and `loss_against` with [`crate::VorticityRefinementModel`]):
+//!
+//! ```json
+//! {"type": "mcvsph",
+//!  "sampling": {"fraction": 0.01, "samples": null, "seed": null},
+//!  "correction": {"volume_coefficient": 0.05, "core_radius_m": null, "stage": "after_projection",
+//!                 "sign": "physical", "limiter": false},
+//!  "loss_against": "predicted_velocity"}
+//! ```
+
+use crate::biot_savart::{BiotSavartSummation, DirectSummation, VortexVolume};
+use crate::correction_params::{LossVelocity, VortexCorrectionParams, validate_correction};
+use crate::sampling::{VortexSampleSet, VortexSamplingParams};
+use crate::vortex_method::VortexCorrector;
+use serde::{Deserialize, Serialize};
+use sph_core::{
+    CorrectionStage, CubicSpline, Fluid, InitContext, Neighborhood, Real, SimError, StepContext, TurbulenceModel, Vec3,
+};
+
+/// The parameters of [`McvsphModel`]: the pre-sampling (Alg. 2, line 1), the correction of
+/// Eqs. (24) to (29) and the velocity the loss of Alg. 1 is measured against. Every key is
+/// optional (the defaults below); unknown keys, also inside the blocks, are errors.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct McvsphParams {
+    /// The JSON block `sampling`: the sample fraction or count `N` and the seed of the
+    /// pre-sampling. Default 1 % of the fluid particles, the scene's seed.
+    pub sampling: VortexSamplingParams,
+    /// The JSON block `correction`: `c`, the core radius, stage, sign and limiter of the
+    /// correction. Default `c = 0.05`, core radius the particle diameter, after the
+    /// projection, the physical sign, no limiter.
+    pub correction: VortexCorrectionParams,
+    /// The velocity the vorticity loss is measured against. Default
+    /// [`PredictedVelocity`](LossVelocity::PredictedVelocity), `u_bar`, as Alg. 1 reads.
+    pub loss_against: LossVelocity,
+}
+
+impl McvsphParams {
+    /// Checks every value; errors name the full key path below `path`
+    /// (`{path}.sampling.fraction`, `{path}.correction.volume_coefficient`,
+    /// `{path}.loss_against`, ...) and the allowed range.
+    pub fn validate(&self, path: &str) -> Result<(), SimError> {
+        self.sampling
+            .validate(&format!("{path}.{}", VortexSamplingParams::KEY))?;
+        validate_correction(&self.correction, self.loss_against, path)
+    }
+}
+
+/// MCVSPH (Ye et al. 2024, Alg. 2) with an interchangeable Biot-Savart summation.
+#[derive(Debug)]
+pub struct McvsphModel {
+    params: McvsphParams,
+    samples: Option<VortexSampleSet>,
+    corrector: VortexCorrector,
+}
+
+impl Default for McvsphModel {
+    fn default() -> Self {
+        Self {
+            params: McvsphParams::default(),
+            samples: None,
+            corrector: VortexCorrector::new(Box::new(DirectSummation)),
+        }
+    }
+}
+
+impl McvsphModel {
+    /// The registry name.
+    pub const NAME: &'static str = "mcvsph";
+
+    /// The model with the direct summation; fails on parameters out of range.
+    pub fn new(params: McvsphParams) -> Result<Self, SimError> {
+        Self::with_summation(params, Box::new(DirectSummation))
+    }
+
+    /// The model with another Biot-Savart summation (a tree code, say).
+    pub fn with_summation(params: McvsphParams, summation: Box<dyn BiotSavartSummation>) -> Result<Self, SimError> {
+        params.validate(Self::NAME)?;
+        Ok(Self {
+            params,
+            samples: None,
+            corrector: VortexCorrector::new(summation),
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &McvsphParams {
+        &self.params
+    }
+
+    /// The samples' particle indices as of the last correction (or the draw).
+    pub fn sample_indices(&self) -> &[u32] {
+        self.samples.as_ref().map_or(&[], |s| s.indices())
+    }
+
+    /// The last correction added to the velocities, one per fluid particle (m/s).
+    pub fn last_correction(&self) -> &[Vec3] {
+        self.corrector.correction()
+    }
+
+    /// The correction of Eq. (27) for an explicit vorticity loss (1/s, one value per fluid
+    /// particle), as [`correct_velocities`](TurbulenceModel::correct_velocities) would add
+    /// it (signed, before the limiter). `fluid` is mutable because the samples are brought up
+    /// to date with its order first; [`init`](TurbulenceModel::init) must have run.
+    pub fn correction_for_loss(
+        &mut self,
+        fluid: &mut Fluid,
+        neighbors: &Neighborhood,
+        kernel: &CubicSpline,
+        loss: &[Vec3],
+    ) -> Result<&[Vec3], SimError> {
+        let (samples, volume) = sync_samples(&mut self.samples, &self.params, fluid)?;
+        let eps = self.params.correction.core_radius(fluid.particle_spacing());
+        let sign = self.params.correction.sign.factor();
+        self.corrector
+            .correction_for_loss(fluid, neighbors, kernel, loss, samples, volume, eps, sign)
+    }
+}
+
+/// Brings the samples up to date and returns them with the Monte Carlo volume
+/// `c V0 N_f / N` of Eq. (27).
+fn sync_samples<'s>(
+    set: &'s mut Option<VortexSampleSet>,
+    params: &McvsphParams,
+    fluid: &mut Fluid,
+) -> Result<(&'s [u32], VortexVolume), SimError> {
+    let Some(set) = set.as_mut() else {
+        return Err(SimError::invalid(
+            McvsphModel::NAME,
+            "not initialised",
+            "init must run before the first step",
+        ));
+    };
+    let samples = set.sync(fluid)?;
+    let weight = if samples.is_empty() {
+        0.0
+    } else {
+        params.correction.volume_coefficient * fluid.rest_volume() * (fluid.len() as Real / samples.len() as Real)
+    };
+    Ok((samples, VortexVolume::Uniform(weight)))
+}
+
+impl TurbulenceModel for McvsphModel {
+    fn name(&self) -> &'static str {
+        Self::NAME
+    }
+
+    /// Registers `vorticity_loss` and `vortex_sample` and draws the samples (Alg. 2, line 1).
+    fn init(&mut self, ctx: &mut InitContext<'_>) -> Result<(), SimError> {
+        let seed = self.params.sampling.seed.unwrap_or(ctx.seed);
+        let mut set = VortexSampleSet::new(seed);
+        set.draw(ctx.fluid, self.params.sampling.sample_count(ctx.fluid.len()))?;
+        self.samples = Some(set);
+        self.corrector.register_fields(ctx.fluid)?;
+        Ok(())
+    }
+
+    /// The vorticity loss of Alg. 1 from `u(n)`, `a` and `dt`.
+    fn observe(&mut self, ctx: &StepContext<'_>) -> Result<(), SimError> {
+        self.corrector.observe(ctx);
+        Ok(())
+    }
+
+    /// [`VortexCorrectionParams::stage`].
+    fn correction_stage(&self) -> CorrectionStage {
+        self.params.correction.stage
+    }
+
+    /// Eq. (29): `u_i += u_corr_i` (Eqs. (26) to (28)), with the loss re-measured against
+    /// `u(n+1)` first if [`McvsphParams::loss_against`] says so.
+    fn correct_velocities(&mut self, ctx: &mut StepContext<'_>) -> Result<(), SimError> {
+        let (samples, volume) = sync_samples(&mut self.samples, &self.params, ctx.fluid)?;
+        let p = &self.params;
+        self.corrector
+            .correct_step(ctx, Self::NAME, samples, volume, &p.correction, p.loss_against)
+    }
+
+    /// `vorticity_loss_s`, `smoothing_s`, `biot_savart_s` (seconds of the last step's
+    /// phases), `limited_corrections`, `vortex_samples`, `replaced_samples` (last step) and
+    /// `biot_savart_interactions` (`N_f x N`).
+    fn counters(&self) -> Vec<(&'static str, f64)> {
+        let c = self.corrector.counters;
+        let (n, replaced) = self
+            .samples
+            .as_ref()
+            .map_or((0, 0), |s| (s.indices().len(), s.replaced_last()));
+        vec![
+            ("vorticity_loss_s", c.loss_s),
+            ("smoothing_s", c.smoothing_s),
+            ("biot_savart_s", c.biot_savart_s),
+            ("limited_corrections", c.limited as f64),
+            ("vortex_samples", n as f64),
+            ("replaced_samples", replaced as f64),
+            ("biot_savart_interactions", c.interactions),
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::correction_params::CorrectionSign;
+
+    #[test]
+    fn defaults_equal_the_old_flat_defaults() {
+        // The defaults of the flat parameters these blocks replace: sample_fraction 0.01,
+        // samples and seed unset, volume_coefficient 0.05, core_radius_m unset (the particle
+        // diameter), applied after the projection, no limiter, the physical sign, the loss
+        // against u_bar.
+        let p = McvsphParams::default();
+        assert_eq!(p.sampling.fraction, 0.01);
+        assert_eq!(p.sampling.samples, None);
+        assert_eq!(p.sampling.seed, None);
+        assert_eq!(p.correction.volume_coefficient, 0.05);
+        assert_eq!(p.correction.core_radius_m, None);
+        assert_eq!(p.correction.stage, CorrectionStage::AfterProjection);
+        assert!(!p.correction.limiter);
+        assert_eq!(p.correction.sign, CorrectionSign::Physical);
+        assert_eq!(p.loss_against, LossVelocity::PredictedVelocity);
+        p.validate("turbulence").unwrap();
+    }
+
+    #[test]
+    fn the_defaults_round_trip_through_json_in_their_nested_shape() {
+        let json = serde_json::to_value(McvsphParams::default()).unwrap();
+        assert_eq!(
+            json,
+            serde_json::json!({
+                "sampling": {"fraction": 0.01 as Real, "samples": null, "seed": null},
+                "correction": {
+                    "volume_coefficient": 0.05 as Real,
+                    "core_radius_m": null,
+                    "stage": "after_projection",
+                    "sign": "physical",
+                    "limiter": false
+                },
+                "loss_against": "predicted_velocity"
+            })
+        );
+        assert_eq!(
+            serde_json::from_value::<McvsphParams>(json).unwrap(),
+            McvsphParams::default()
+        );
+        assert_eq!(
+            serde_json::from_str::<McvsphParams>("{}").unwrap(),
+            McvsphParams::default()
+        );
+        let p = McvsphParams {
+            sampling: VortexSamplingParams {
+                samples: Some(100),
+                seed: Some(7),
+                ..Default::default()
+            },
+            correction: VortexCorrectionParams {
+                stage: CorrectionStage::BeforeProjection,
+                sign: CorrectionSign::AuthorsCode,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let text = serde_json::to_string(&p).unwrap();
+        assert_eq!(serde_json::from_str::<McvsphParams>(&text).unwrap(), p);
+        let partial: McvsphParams = serde_json::from_str(r#"{"correction": {"volume_coefficient": 0.06}}"#).unwrap();
+        assert_eq!(partial.sampling.fraction, 0.01);
+        assert_eq!(partial.correction.volume_coefficient, 0.06);
+        assert_eq!(partial.correction.stage, CorrectionStage::AfterProjection);
+    }
+
+    #[test]
+    fn unknown_keys_are_refused_by_name_also_inside_the_blocks() {
+        for (json, key) in [
+            (r#"{"correction": {"volume_coeficient": 0.06}}"#, "volume_coeficient"),
+            (r#"{"sampling": {"percent": 1}}"#, "percent"),
+            (r#"{"sample_fraction": 0.01}"#, "sample_fraction"),
+            (r#"{"volume_coefficient": 0.05}"#, "volume_coefficient"),
+        ] {
+            let err = serde_json::from_str::<McvsphParams>(json).unwrap_err().to_string();
+            assert!(err.contains(&format!("unknown field `{key}`")), "{json}: {err}");
+        }
+    }
+
+    #[test]
+    fn out_of_range_values_are_refused_with_their_full_path() {
+        let bad = McvsphParams {
+            correction: VortexCorrectionParams {
+                volume_coefficient: 1.5,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let err = bad.validate("turbulence").unwrap_err().to_string();
+        assert!(
+            err.contains("`turbulence.correction.volume_coefficient` = 1.5"),
+            "{err}"
+        );
+        assert!(err.contains("a fraction in (0, 1]"), "{err}");
+        let err = McvsphModel::new(bad).unwrap_err().to_string();
+        assert!(err.contains("`mcvsph.correction.volume_coefficient`"), "{err}");
+        let bad = McvsphParams {
+            sampling: VortexSamplingParams {
+                fraction: 0.0,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let err = bad.validate("turbulence").unwrap_err().to_string();
+        assert!(err.contains("`turbulence.sampling.fraction`"), "{err}");
+        for bad in [
+            McvsphParams {
+                correction: VortexCorrectionParams {
+                    core_radius_m: Some(-0.01),
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
+            McvsphParams {
+                sampling: VortexSamplingParams {
+                    samples: Some(0),
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
+            McvsphParams {
+                correction: VortexCorrectionParams {
+                    stage: CorrectionStage::BeforeProjection,
+                    ..Default::default()
+                },
+                loss_against: LossVelocity::ProjectedVelocity,
+                ..Default::default()
+            },
+        ] {
+            assert!(McvsphModel::new(bad).is_err());
+        }
+    }
+}

@@ -1,0 +1,263 @@
+//! The vorticity loss of Ye et al. (CGF 2024), Alg. 1 and Eqs. (18) to (22), shared by
+//! MCVSPH and VRSPH (`docs/methods.md` section 10, step 1):
+//!
+//! `omega_n = curl(u(n))`, `omega_next = omega_n + dt ((grad u_bar) omega_n + nu lap omega_n)`,
+//! `loss = omega_next - curl(u_bar)` with `u_bar = u(n) + dt a` (non-pressure accelerations
+//! only). The vorticity equation predicts what the vorticity should become (stretching and
+//! viscous diffusion); the loss is what the velocity field fails to carry.
+//!
+//! Boundary particles enter the curls and the velocity gradient with their velocity `v_b`
+//! and carry no loss. Every operator is sph-core's (the curl in its `+curl` sign convention).
+
+use sph_core::operators::{BoundaryField, curl, gradient, laplacian};
+use sph_core::{Boundary, CubicSpline, Fluid, Mat3, Neighborhood, Real, StepContext, Vec3};
+
+use rayon::prelude::*;
+
+/// The name of the exported per-particle field holding the loss (1/s).
+pub const VORTICITY_LOSS_FIELD: &str = "vorticity_loss";
+
+/// The vorticity-loss pass with reusable buffers (no allocation once they have grown to the
+/// particle count).
+#[derive(Clone, Debug, Default)]
+pub struct VorticityLoss {
+    u_bar: Vec<Vec3>,
+    omega_n: Vec<Vec3>,
+    grad_u_bar: Vec<Mat3>,
+    lap_omega: Vec<Vec3>,
+    curl_u_bar: Vec<Vec3>,
+    loss: Vec<Vec3>,
+}
+
+impl VorticityLoss {
+    /// Empty buffers.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The loss at the time of `TurbulenceModel::observe`, when `fluid.velocities` is `u(n)`,
+    /// `fluid.accelerations` holds the non-pressure accelerations and `ctx.dt` is this step's.
+    pub fn compute(&mut self, ctx: &StepContext<'_>) -> &[Vec3] {
+        self.compute_from(
+            ctx.fluid,
+            ctx.boundary,
+            ctx.neighbors,
+            ctx.kernel,
+            &ctx.fluid.velocities,
+            &ctx.fluid.accelerations,
+            ctx.dt,
+            ctx.viscosity_m2_s,
+        )
+    }
+
+    /// The loss for explicit velocities `u(n)` (m/s), accelerations `a` (m/s^2), time step
+    /// `dt` (s) and kinematic viscosity `nu` (m^2/s); `velocities` and `accelerations` have
+    /// one entry per fluid particle.
+    pub fn compute_from(
+        &mut self,
+        fluid: &Fluid,
+        boundary: &Boundary,
+        nb: &Neighborhood,
+        kernel: &CubicSpline,
+        velocities: &[Vec3],
+        accelerations: &[Vec3],
+        dt: Real,
+        viscosity_m2_s: Real,
+    ) -> &[Vec3] {
+        let n = fluid.len();
+        self.u_bar.resize(n, Vec3::zeros());
+        self.omega_n.resize(n, Vec3::zeros());
+        self.grad_u_bar.resize(n, Mat3::zeros());
+        self.lap_omega.resize(n, Vec3::zeros());
+        self.curl_u_bar.resize(n, Vec3::zeros());
+        self.loss.resize(n, Vec3::zeros());
+
+        self.u_bar
+            .par_iter_mut()
+            .zip(velocities.par_iter().zip(accelerations.par_iter()))
+            .for_each(|(ub, (v, a))| *ub = v + a * dt);
+        let walls = Some(BoundaryField::velocities(boundary));
+        curl(fluid, nb, velocities, walls, &mut self.omega_n);
+        gradient(fluid, nb, &self.u_bar, walls, &mut self.grad_u_bar);
+        // curl(u_bar) is the antisymmetric part of the velocity gradient just measured: with
+        // M = sum_j V_j (A_j - A_i) (x) grad W_ij, sph-core's difference-form curl
+        // sum_j V_j (A_i - A_j) x grad W_ij is (M_zy - M_yz, M_xz - M_zx, M_yx - M_xy), pair by
+        // pair and with the boundary terms alike, so no second pass over the pairs.
+        self.curl_u_bar
+            .par_iter_mut()
+            .zip(self.grad_u_bar.par_iter())
+            .for_each(|(c, g)| *c = Vec3::new(g[(2, 1)] - g[(1, 2)], g[(0, 2)] - g[(2, 0)], g[(1, 0)] - g[(0, 1)]));
+        laplacian(fluid, nb, &self.omega_n, kernel.support_radius(), &mut self.lap_omega);
+
+        let (omega, grad, lap, curl_bar) = (&self.omega_n, &self.grad_u_bar, &self.lap_omega, &self.curl_u_bar);
+        self.loss.par_iter_mut().enumerate().for_each(|(i, l)| {
+            let next = omega[i] + (grad[i] * omega[i] + lap[i] * viscosity_m2_s) * dt;
+            *l = next - curl_bar[i];
+        });
+        &self.loss
+    }
+
+    /// Replaces the loss by `omega_next - curl(velocities)`, keeping the `omega_next` of the
+    /// last computation (the loss against a later velocity field, such as the projected one).
+    pub fn remeasure_against(&mut self, fluid: &Fluid, boundary: &Boundary, nb: &Neighborhood, velocities: &[Vec3]) {
+        let n = fluid.len();
+        if self.loss.len() != n || self.curl_u_bar.len() != n {
+            return;
+        }
+        // omega_next = loss + curl(u_bar); then the curl buffer takes curl(velocities).
+        self.loss
+            .par_iter_mut()
+            .zip(self.curl_u_bar.par_iter())
+            .for_each(|(l, c)| *l += c);
+        curl(
+            fluid,
+            nb,
+            velocities,
+            Some(BoundaryField::velocities(boundary)),
+            &mut self.curl_u_bar,
+        );
+        self.loss
+            .par_iter_mut()
+            .zip(self.curl_u_bar.par_iter())
+            .for_each(|(l, c)| *l -= c);
+    }
+
+    /// The loss of the last computation (1/s), one value per fluid particle.
+    pub fn loss(&self) -> &[Vec3] {
+        &self.loss
+    }
+
+    /// `omega_n = curl(u(n))` of the last computation (1/s).
+    pub fn vorticity(&self) -> &[Vec3] {
+        &self.omega_n
+    }
+
+    /// `omega_next` of the last computation, the vorticity the velocity should carry (1/s).
+    pub fn predicted_vorticity(&self) -> impl Iterator<Item = Vec3> + '_ {
+        self.loss.iter().zip(&self.curl_u_bar).map(|(l, c)| l + c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sph_core::operators::compute_densities;
+
+    fn lattice(n: usize) -> (Fluid, Neighborhood, CubicSpline) {
+        let r: Real = 0.01;
+        let d = 2.0 * r;
+        let mut f = Fluid::new(r, 1000.0);
+        for i in 0..n {
+            for j in 0..n {
+                for k in 0..n {
+                    f.push(Vec3::new(i as Real, j as Real, k as Real) * d, Vec3::zeros());
+                }
+            }
+        }
+        let kernel = CubicSpline::for_particle_radius(r);
+        let mut nb = Neighborhood::new();
+        nb.update(&f.positions, &[], &kernel);
+        compute_densities(&mut f, &Boundary::new(), &nb, kernel.w_zero());
+        (f, nb, kernel)
+    }
+
+    #[test]
+    fn no_loss_when_the_accelerations_carry_the_predicted_vorticity() {
+        // A rigid rotation with zero acceleration: grad u omega = Omega x (2 Omega) = 0 and
+        // lap omega = 0 in the interior, so omega_next = omega_n = curl(u_bar): no loss
+        // (three layers in from the faces: the surface layer's low density changes the volumes
+        // its neighbours see, and the Laplacian reaches one layer further).
+        let n = 10;
+        let (mut f, nb, kernel) = lattice(n);
+        let omega = Vec3::new(0.0, 0.0, 1.5);
+        for i in 0..f.len() {
+            f.velocities[i] = omega.cross(&f.positions[i]);
+        }
+        let a = vec![Vec3::zeros(); f.len()];
+        let v = f.velocities.clone();
+        let mut vl = VorticityLoss::new();
+        let loss = vl.compute_from(&f, &Boundary::new(), &nb, &kernel, &v, &a, 1e-3, 0.01);
+        let d = f.particle_spacing();
+        let interior = |p: &Vec3| (0..3).all(|a| (p[a] / d).round() >= 3.0 && (p[a] / d).round() <= (n - 4) as Real);
+        let mut checked = 0;
+        for (i, l) in loss.iter().enumerate() {
+            if interior(&f.positions[i]) {
+                assert!(l.norm() < 1e-4 * omega.norm(), "particle {i}: {l:?}");
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, (n - 6).pow(3));
+    }
+
+    #[test]
+    fn damping_the_velocity_shows_up_as_loss() {
+        // a = -u / (2 dt) halves u_bar: the loss is half the vorticity (plus O(dt) terms).
+        let (mut f, nb, kernel) = lattice(10);
+        let omega = Vec3::new(0.5, 0.0, 1.0);
+        for i in 0..f.len() {
+            f.velocities[i] = omega.cross(&f.positions[i]);
+        }
+        let dt: Real = 1e-3;
+        let a: Vec<Vec3> = f.velocities.iter().map(|v| -v / (2.0 * dt)).collect();
+        let v = f.velocities.clone();
+        let mut vl = VorticityLoss::new();
+        let loss = vl
+            .compute_from(&f, &Boundary::new(), &nb, &kernel, &v, &a, dt, 0.0)
+            .to_vec();
+        let curl_n = vl.vorticity();
+        for i in 0..f.len() {
+            let expected = curl_n[i] * 0.5;
+            assert!((loss[i] - expected).norm() < 1e-2 * expected.norm().max(1e-3), "{i}");
+        }
+    }
+
+    /// The curl of u_bar taken from the velocity gradient is sph-core's curl operator, with
+    /// the boundary's velocities, on a field with no symmetry.
+    #[test]
+    fn curl_from_the_gradient_is_the_curl_operator() {
+        use sph_core::StaticMotion;
+        let r: Real = 0.01;
+        let (mut f, _, kernel) = lattice(7);
+        let plate: Vec<Vec3> = (-2..9)
+            .flat_map(|x| (-2..9).map(move |z| Vec3::new(x as Real, -1.0, z as Real) * (2.0 * r)))
+            .collect();
+        let mut boundary = Boundary::new();
+        let volumes = vec![(2.0 * r).powi(3); plate.len()];
+        boundary.add_body("plate", plate, volumes, Box::new(StaticMotion), 0.0);
+        for (k, vb) in boundary.velocities.iter_mut().enumerate() {
+            *vb = Vec3::new(0.3, 0.0, -0.1 * (k % 5) as Real);
+        }
+        let mut nb = Neighborhood::new();
+        nb.update(&f.positions, &boundary.positions, &kernel);
+        compute_densities(&mut f, &boundary, &nb, kernel.w_zero());
+        let v: Vec<Vec3> = (0..f.len())
+            .map(|i| {
+                let t = i as Real;
+                Vec3::new((0.3 * t).sin(), (0.7 * t).cos(), (1.1 * t).sin() * 0.5)
+            })
+            .collect();
+        let a: Vec<Vec3> = v.iter().map(|u| Vec3::new(u.y, -u.x, 2.0 * u.z)).collect();
+        let dt: Real = 2e-3;
+        let mut vl = VorticityLoss::new();
+        vl.compute_from(&f, &boundary, &nb, &kernel, &v, &a, dt, 0.0);
+        let u_bar: Vec<Vec3> = v.iter().zip(&a).map(|(u, a)| u + a * dt).collect();
+        let mut expected = vec![Vec3::zeros(); f.len()];
+        curl(
+            &f,
+            &nb,
+            &u_bar,
+            Some(BoundaryField::velocities(&boundary)),
+            &mut expected,
+        );
+        let scale = expected.iter().fold(0.0 as Real, |m, c| m.max(c.norm()));
+        assert!(scale > 0.0);
+        for i in 0..f.len() {
+            assert!(
+                (vl.curl_u_bar[i] - expected[i]).norm() <= 1e-5 * scale,
+                "particle {i}: {:?} vs {:?}",
+                vl.curl_u_bar[i],
+                expected[i]
+            );
+        }
+    }
+}
