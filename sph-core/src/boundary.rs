@@ -32,6 +32,52 @@ impl BodyPose {
             linear_velocity_m_s: Vec3::zeros(),
         }
     }
+
+    /// Where the rest-frame point `x0` is in this pose: `rotation * x0 + translation`.
+    pub fn transform_point(&self, x0: &Vec3) -> Vec3 {
+        self.rotation * x0 + self.translation_m
+    }
+
+    /// The rest-frame point that this pose carries to `x`: `rotation^-1 (x - translation)`.
+    pub fn inverse_transform_point(&self, x: &Vec3) -> Vec3 {
+        self.rotation.inverse_transform_vector(&(x - self.translation_m))
+    }
+
+    /// The rigid-body velocity at the world point `x`: `omega x (x - c) + v_c` (m/s).
+    pub fn velocity_at(&self, x: &Vec3) -> Vec3 {
+        self.angular_velocity_rad_s.cross(&(x - self.translation_m)) + self.linear_velocity_m_s
+    }
+
+    /// The same placement held still: the inverse transform with zero velocities, so that
+    /// `self.inverse_at_rest().transform_point(&self.transform_point(&x0)) = x0`.
+    pub fn inverse_at_rest(&self) -> Self {
+        let rotation = self.rotation.inverse();
+        Self {
+            rotation,
+            translation_m: -(rotation * self.translation_m),
+            angular_velocity_rad_s: Vec3::zeros(),
+            linear_velocity_m_s: Vec3::zeros(),
+        }
+    }
+
+    /// The pose of a child carried by this (parent) pose: `x = P (C x0)`, where the child's
+    /// pose `child`, its angular velocity and its reference-point velocity are expressed in the
+    /// parent's rest frame. The result is the rigid motion of the pair: rotation `R_P R_C`,
+    /// reference point `R_P c_C + c_P`, angular velocity `omega_P + R_P omega_C`, and
+    /// reference-point velocity `omega_P x (R_P c_C) + v_P + R_P v_C`, so that
+    /// [`velocity_at`](Self::velocity_at) gives `v_P(x) + R_P v_C,local` at every point.
+    pub fn compose(&self, child: &BodyPose) -> Self {
+        let r_p = self.rotation;
+        let offset = r_p * child.translation_m;
+        Self {
+            rotation: r_p * child.rotation,
+            translation_m: offset + self.translation_m,
+            angular_velocity_rad_s: self.angular_velocity_rad_s + r_p * child.angular_velocity_rad_s,
+            linear_velocity_m_s: self.angular_velocity_rad_s.cross(&offset)
+                + self.linear_velocity_m_s
+                + r_p * child.linear_velocity_m_s,
+        }
+    }
 }
 
 /// How a kinematic body moves: its pose as a function of time.

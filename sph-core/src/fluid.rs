@@ -80,6 +80,20 @@ impl Fluid {
         self.fields.extend_zeros(1);
     }
 
+    /// The id the next added particle gets: one past the largest id ever used (ids are never
+    /// reused, also after removals).
+    pub fn next_id(&self) -> u32 {
+        self.next_id
+    }
+
+    /// Makes the next id exceed every id present, for ids written directly into
+    /// [`Fluid::ids`]; a no-op for fluids built by [`Fluid::push`].
+    pub(crate) fn reserve_ids_after_existing(&mut self) {
+        if let Some(max) = self.ids.iter().copied().max() {
+            self.next_id = self.next_id.max(max.saturating_add(1));
+        }
+    }
+
     /// The number of particles.
     #[inline]
     pub fn len(&self) -> usize {

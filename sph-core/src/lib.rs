@@ -12,8 +12,8 @@
 //! non-pressure accelerations (gravity, viscosity, the turbulence model's own); the time
 //! step is chosen; `TurbulenceModel::observe`; the velocity prediction `u_bar = u + dt a`;
 //! `PressureSolver::project`; `TurbulenceModel::correct_velocities`; positions advance,
-//! kinematic boundaries move, particles leaving the domain are removed, neighbours and
-//! densities are rebuilt.
+//! kinematic boundaries move, particles leaving the domain or entering an outflow box are
+//! removed, emitters add their due layers, neighbours and densities are rebuilt.
 
 // Casts from `Real` to f64 are needed for f32 and redundant for f64.
 #![cfg_attr(feature = "f64", allow(clippy::unnecessary_cast))]
@@ -22,6 +22,7 @@ pub mod boundary;
 pub mod candidates;
 pub mod context;
 pub mod diagnostics;
+pub mod emitter;
 pub mod error;
 pub mod fields;
 pub mod fluid;
@@ -42,6 +43,7 @@ pub mod turbulence;
 pub use boundary::{BodyMotion, BodyPose, Boundary, BoundaryBody, StaticMotion};
 pub use context::{InitContext, StepContext};
 pub use diagnostics::StepMetrics;
+pub use emitter::Emitter;
 pub use error::SimError;
 pub use fields::{FieldId, FieldKind, FieldStore, FieldView, NamedField};
 pub use fluid::Fluid;

@@ -3,6 +3,7 @@
 use crate::boundary::Boundary;
 use crate::context::{InitContext, StepContext};
 use crate::diagnostics::{StepMetrics, state_measures};
+use crate::emitter::{Emitter, EmitterState};
 use crate::error::SimError;
 use crate::fluid::Fluid;
 use crate::forces::set_non_pressure_accelerations;
@@ -46,6 +47,16 @@ pub struct SimulationConfig {
     pub time_step: TimeStepConfig,
     /// Particles leaving this box are removed and counted; `None` keeps every particle.
     pub domain: Option<Aabb>,
+    /// Outflow boxes (open channel ends inside the domain): fluid particles inside or on any
+    /// of them are removed at the end of every step, with the domain's leavers, and counted
+    /// in [`Simulation::removed_particles`]; particles that start in one are dropped by
+    /// [`Simulation::new`] like those outside the domain. Each box needs `min < max` on every
+    /// axis. Default: none.
+    pub outflow: Vec<Aabb>,
+    /// Inflow faces emitting new fluid particles ([`Emitter`]), in this order, at the end of
+    /// every step after the removals and before the neighbour rebuild; counted in
+    /// [`Simulation::emitted_particles`]. Default: none.
+    pub emitters: Vec<Emitter>,
     /// The height of the floor along `-g` (m), the zero of the potential energy.
     pub floor_height_m: Real,
     /// Reorder the fluid by z-order of its grid cell every this many steps (0: never). Default
@@ -66,6 +77,8 @@ impl Default for SimulationConfig {
             boundary_viscosity_m2_s: 0.0,
             time_step: TimeStepConfig::default(),
             domain: None,
+            outflow: Vec::new(),
+            emitters: Vec::new(),
             floor_height_m: 0.0,
             reorder_interval_steps: 4,
             strict_solver_limits: false,
@@ -87,7 +100,7 @@ pub struct StepTimings {
     pub turbulence_ms: f64,
     /// The projection (density solve).
     pub projection_ms: f64,
-    /// Advection, body motion, removal, checks and reordering.
+    /// Advection, body motion, removal, emission, checks and reordering.
     pub advance_ms: f64,
     /// Neighbour lists with cached kernel gradients, and densities.
     pub neighbors_ms: f64,
@@ -122,6 +135,8 @@ pub struct Simulation {
     step: u64,
     dt_prev: Real,
     removed: usize,
+    emitted: usize,
+    emitter_states: Vec<EmitterState>,
     /// The box a fluid particle must stay in (the initial scene grown by
     /// [`ESCAPE_DISTANCE_SUPPORT_RADII`] support radii).
     resolvable: Aabb,
@@ -186,13 +201,39 @@ impl Simulation {
                 "three finite numbers",
             ));
         }
+        for (i, b) in config.outflow.iter().enumerate() {
+            let ordered = (0..3).all(|k| b.min[k].is_finite() && b.max[k].is_finite() && b.min[k] < b.max[k]);
+            if !ordered {
+                return Err(SimError::invalid(
+                    format!("outflow[{i}]"),
+                    format!("min {:?}, max {:?}", b.min.as_slice(), b.max.as_slice()),
+                    "a box of finite corners with min < max on every axis (m)",
+                ));
+            }
+        }
+        for (i, e) in config.emitters.iter().enumerate() {
+            e.validate(&format!("emitters[{i}]"))?;
+        }
         let kernel = CubicSpline::for_particle_radius(r);
-        let resolvable = resolvable_extent(&fluid, &boundary, config.domain, kernel.support_radius());
-        // Drop particles that start outside the domain before anything sees them.
-        if let Some(domain) = config.domain {
-            let keep: Vec<bool> = fluid.positions.iter().map(|p| domain.contains(p)).collect();
+        let resolvable = resolvable_extent(
+            &fluid,
+            &boundary,
+            config.domain,
+            &config.emitters,
+            kernel.support_radius(),
+        );
+        // Drop particles that start outside the domain or in an outflow box before anything
+        // sees them.
+        if config.domain.is_some() || !config.outflow.is_empty() {
+            let keep: Vec<bool> = fluid
+                .positions
+                .iter()
+                .map(|p| stays(config.domain.as_ref(), &config.outflow, p))
+                .collect();
             fluid.retain(&keep);
         }
+        fluid.reserve_ids_after_existing();
+        let emitter_states = config.emitters.iter().map(|_| EmitterState::new()).collect();
         let mut sim = Self {
             fluid,
             boundary,
@@ -206,6 +247,8 @@ impl Simulation {
             time_s: 0.0,
             step: 0,
             removed: 0,
+            emitted: 0,
+            emitter_states,
             resolvable,
             last_divergence: SolveReport::none(),
             last_density: SolveReport::none(),
@@ -279,9 +322,15 @@ impl Simulation {
         self.step
     }
 
-    /// Fluid particles removed so far because they left the domain.
+    /// Fluid particles removed so far because they left the domain or entered an outflow
+    /// box ([`SimulationConfig::outflow`]).
     pub fn removed_particles(&self) -> usize {
         self.removed
+    }
+
+    /// Fluid particles added so far by the emitters ([`SimulationConfig::emitters`]).
+    pub fn emitted_particles(&self) -> usize {
+        self.emitted
     }
 
     /// The last step's divergence and density solve reports.
@@ -437,7 +486,7 @@ impl Simulation {
         self.last_divergence = divergence;
         self.last_density = density;
 
-        // 9: advance, move bodies, remove leavers, check, reorder, rebuild.
+        // 9: advance, move bodies, check, remove leavers, emit, reorder, rebuild.
         self.fluid
             .positions
             .par_iter_mut()
@@ -454,6 +503,9 @@ impl Simulation {
         // too, and a diverging particle must stop the run, not vanish from it.
         self.check_state()?;
         self.remove_leavers();
+        // Emitted after the removals (a new layer is never removed the step it appears) and
+        // before the rebuild, so that it enters this step's neighbour lists and densities.
+        self.emit();
         let interval = self.config.reorder_interval_steps as u64;
         if interval > 0 && self.step % interval == 0 {
             self.reorder();
@@ -495,18 +547,27 @@ impl Simulation {
     }
 
     fn remove_leavers(&mut self) {
-        let Some(domain) = self.config.domain else {
+        let (domain, outflow) = (self.config.domain.as_ref(), self.config.outflow.as_slice());
+        if domain.is_none() && outflow.is_empty() {
             return;
-        };
+        }
         let keep = &mut self.scratch.keep;
         keep.resize(self.fluid.len(), true);
         keep.par_iter_mut()
             .zip(self.fluid.positions.par_iter())
-            .for_each(|(k, p)| *k = domain.contains(p));
+            .for_each(|(k, p)| *k = stays(domain, outflow, p));
         let leaving = keep.iter().filter(|k| !**k).count();
         if leaving > 0 {
             self.fluid.retain(keep);
             self.removed += leaving;
+        }
+    }
+
+    /// Every emitter adds the layers due by the current time, in the configuration's order
+    /// (sequential, so ids and order do not depend on the thread count).
+    fn emit(&mut self) {
+        for (emitter, state) in self.config.emitters.iter().zip(&mut self.emitter_states) {
+            self.emitted += state.emit(emitter, &mut self.fluid, self.time_s);
         }
     }
 
@@ -585,13 +646,20 @@ impl Simulation {
     }
 }
 
-/// The box a fluid particle must stay in: the bounds of the initial fluid, boundary and
-/// domain, grown by [`ESCAPE_DISTANCE_SUPPORT_RADII`] support radii on every side.
-fn resolvable_extent(fluid: &Fluid, boundary: &Boundary, domain: Option<Aabb>, h: Real) -> Aabb {
+/// Whether a particle at `p` stays: inside the domain (if any) and in no outflow box.
+fn stays(domain: Option<&Aabb>, outflow: &[Aabb], p: &Vec3) -> bool {
+    domain.is_none_or(|d| d.contains(p)) && !outflow.iter().any(|b| b.contains(p))
+}
+
+/// The box a fluid particle must stay in: the bounds of the initial fluid, boundary, domain
+/// and emitter centres, grown by [`ESCAPE_DISTANCE_SUPPORT_RADII`] support radii on every side.
+fn resolvable_extent(fluid: &Fluid, boundary: &Boundary, domain: Option<Aabb>, emitters: &[Emitter], h: Real) -> Aabb {
+    let centres: Vec<Vec3> = emitters.iter().map(|e| e.center_m).collect();
     let mut all = [
         Aabb::from_points(&fluid.positions),
         Aabb::from_points(&boundary.positions),
         domain,
+        Aabb::from_points(&centres),
     ]
     .into_iter()
     .flatten();

@@ -36,10 +36,17 @@ static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// Steps `turbulence` under `solver` on the dam break: `warm` steps, then counts the
 /// allocations of `counted` more (a reorder every 4 steps among them).
+///
+/// On one worker thread: with two, rayon's work-stealing deques grow and shrink their
+/// buffers when a busy machine makes stealing heavy (seen once in CI: 3 allocations in 5 slow
+/// steps of the full Biot-Savart sum, and none when the same test ran again), which measures
+/// the scheduler rather than this code. No code of the workspace keeps per-thread state
+/// (no thread locals, no buffers sized by the thread count in the step), so one thread runs
+/// every allocation the step's own code makes.
 fn allocations_after_warm_up(solver: &str, turbulence: &str, warm: usize, counted: usize) -> usize {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let registry = MethodRegistry::with_builtins();
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let mut scene = builtin_scene("dam-break").unwrap();
     scene.pressure = sph_scenes::scene::MethodSpec::named(solver);
     scene.turbulence = sph_scenes::scene::MethodSpec::named(turbulence);
