@@ -2,9 +2,15 @@
 
 use crate::error::SceneError;
 use crate::registry::MethodRegistry;
-use crate::scene::{Motion, Scene, Shape, block_positions, volume_matched_spacing};
-use sph_boundary::{RigidMotion, add_rigid_body, sample_box, sample_box_container, sample_cylinder, sample_sphere};
-use sph_core::{Boundary, CubicSpline, Fluid, Real, Simulation, SimulationConfig, Vec3};
+use crate::scene::{
+    BoxSpec, EmitterSpec, MAX_BOUNDARY_PARTICLES, Motion, Scene, Shape, block_positions, volume_matched_spacing,
+};
+use crate::solid_geometry::{SolidRegion, flag_overlaps, shape_mesh};
+use sph_boundary::{
+    ComposedMotion, RampedMotion, RigidMotion, TriangleMesh, add_moving_body, add_rigid_body, sample_box,
+    sample_box_container, sample_cylinder, sample_mesh_surface, sample_sphere,
+};
+use sph_core::{BodyMotion, Boundary, CubicSpline, Fluid, Real, Simulation, SimulationConfig, Vec3};
 
 /// A built scene: the simulation and the scene as it runs (every default filled in).
 #[derive(Debug)]
@@ -53,9 +59,22 @@ fn rigid_motion(m: &Motion) -> RigidMotion {
 /// dimensions are the solid's physical surface; its particles sit [`wall_offset`] behind it,
 /// inside the solid, so that fluid sampled up to a face starts one spacing from the wall
 /// particles, where the first fluid layer's Akinci density matches the bulk.
-pub fn shape_points(shape: &Shape, spacing_m: Real, layers: usize) -> Vec<Vec3> {
+///
+/// The mesh-based shapes (`mesh`, `propeller`, `boat`) come with their placed `mesh`
+/// ([`shape_mesh`]); their particles lie on the mesh's surface
+/// ([`sph_boundary::sample_mesh_surface`], further layers inward), and [`build_scene`] keeps
+/// the initial fluid one spacing away from them instead.
+pub fn shape_points(
+    shape: &Shape,
+    mesh: Option<&TriangleMesh>,
+    spacing_m: Real,
+    layers: usize,
+) -> Result<Vec<Vec3>, SceneError> {
+    if let Some(mesh) = mesh {
+        return Ok(sample_mesh_surface(mesh, spacing_m, layers)?);
+    }
     let r = wall_offset(0.5 * spacing_m);
-    match *shape {
+    Ok(match *shape {
         Shape::BoxContainer { min, max, open_top, .. } => {
             let lo = Vec3::from(min) - Vec3::repeat(r);
             let mut hi = Vec3::from(max) + Vec3::repeat(r);
@@ -87,6 +106,32 @@ pub fn shape_points(shape: &Shape, spacing_m: Real, layers: usize) -> Vec<Vec3> 
             };
             sample_cylinder(base, a, (radius_m - r).max(r), length, spacing_m, layers, caps)
         }
+        // Sampled from their mesh above; without one they have no particles.
+        Shape::Mesh { .. } | Shape::Propeller { .. } | Shape::Boat { .. } => Vec::new(),
+    })
+}
+
+/// The motion of solid `i` when it is not a plain [`RigidMotion`]: ramped up over its
+/// `ramp_s` ([`RampedMotion`]), or carried by its `parent` ([`ComposedMotion`]). `None` for a
+/// plain motion, which keeps the exact path of [`add_rigid_body`].
+fn body_motion(scene: &Scene, i: usize) -> Result<Option<Box<dyn BodyMotion>>, SceneError> {
+    let s = &scene.solids[i];
+    let ramp_key = |j: usize| format!("solids[{j}].ramp_s");
+    let ramped = |j: usize| -> Result<RampedMotion, SceneError> {
+        let solid = &scene.solids[j];
+        RampedMotion::new(rigid_motion(&solid.motion), solid.ramp_s)
+            .map_err(|e| SceneError::invalid(ramp_key(j), solid.ramp_s, e.to_string()))
+    };
+    match &s.parent {
+        Some(parent) => {
+            let j = scene.solids[..i]
+                .iter()
+                .position(|c| &c.name == parent)
+                .ok_or_else(|| SceneError::invalid(format!("solids[{i}].parent"), parent, "an earlier solid's name"))?;
+            Ok(Some(Box::new(ComposedMotion::new(ramped(j)?, ramped(i)?))))
+        }
+        None if s.ramp_s > 0.0 => Ok(Some(Box::new(ramped(i)?))),
+        None => Ok(None),
     }
 }
 
@@ -142,15 +187,41 @@ pub fn build_scene(scene: &Scene, registry: &MethodRegistry) -> Result<BuiltScen
         }
     }
     let mut boundary = Boundary::new();
+    let d = 2.0 * r;
+    let mut carve = vec![false; fluid.len()];
+    let mut mesh_particles = 0.0f64;
     for (i, s) in scene.solids.iter().enumerate() {
-        let points = shape_points(&s.shape, 2.0 * r, s.layers);
+        let key = format!("solids[{i}].shape");
+        let mesh = shape_mesh(&s.shape, scene.base_dir.as_deref(), &key)?;
+        if let Some(m) = &mesh {
+            mesh_particles += m.area_m2() as f64 * s.layers as f64 / (d as f64 * d as f64);
+            if mesh_particles > MAX_BOUNDARY_PARTICLES as f64 {
+                return Err(SceneError::invalid(
+                    "particle_radius_m",
+                    r,
+                    format!(
+                        "a radius giving at most {MAX_BOUNDARY_PARTICLES} boundary particles (the meshes up to \
+                         {key} would take about {mesh_particles:.3e})"
+                    ),
+                ));
+            }
+        }
+        let points = shape_points(&s.shape, mesh.as_ref(), d, s.layers)?;
+        // No fluid starts inside a solid, nor (for a mesh, whose particles lie on its
+        // surface) closer than one spacing to its particles.
+        let region = SolidRegion::of(&s.shape, mesh.as_ref(), wall_offset(r) + s.layers as Real * d);
+        let clearance = if mesh.is_some() { d } else { 0.0 };
+        flag_overlaps(&fluid.positions, &region, &points, clearance, &mut carve);
         let name = if s.name.is_empty() {
             format!("solid{i}")
         } else {
             s.name.clone()
         };
         let friction = shape_friction(&s.shape, &points);
-        add_rigid_body(&mut boundary, name, points, &kernel, rigid_motion(&s.motion));
+        match body_motion(scene, i)? {
+            Some(motion) => add_moving_body(&mut boundary, name, points, &kernel, motion),
+            None => add_rigid_body(&mut boundary, name, points, &kernel, rigid_motion(&s.motion)),
+        }
         if let Some(weights) = friction {
             let body = boundary.bodies.len() - 1;
             boundary.set_body_friction(body, &weights).ok_or_else(|| {
@@ -162,6 +233,10 @@ pub fn build_scene(scene: &Scene, registry: &MethodRegistry) -> Result<BuiltScen
             })?;
         }
     }
+    if carve.iter().any(|&c| c) {
+        let keep: Vec<bool> = carve.iter().map(|&c| !c).collect();
+        fluid.retain(&keep);
+    }
     let (pressure, pressure_spec) = registry.build_pressure(&scene.pressure, "pressure")?;
     let (turbulence, turbulence_spec) = registry.build_turbulence(&scene.turbulence, "turbulence")?;
     let config = SimulationConfig {
@@ -170,6 +245,8 @@ pub fn build_scene(scene: &Scene, registry: &MethodRegistry) -> Result<BuiltScen
         boundary_viscosity_m2_s: scene.viscosity.boundary_m2_s,
         time_step: scene.time_step_config(),
         domain: Some(scene.domain.aabb()),
+        outflow: scene.outflow.iter().map(BoxSpec::aabb).collect(),
+        emitters: scene.emitters.iter().map(EmitterSpec::emitter).collect(),
         floor_height_m: scene.floor_height_m,
         seed: scene.seed,
         ..SimulationConfig::default()
@@ -198,7 +275,7 @@ mod tests {
         };
         use crate::scene::BoxFace::{ZMax, ZMin};
         let slip = shape(vec![ZMin, ZMax]);
-        let points = shape_points(&slip, 0.01, 2);
+        let points = shape_points(&slip, None, 0.01, 2).unwrap();
         let weights = shape_friction(&slip, &points).expect("weights for free-slip faces");
         assert_eq!(weights.len(), points.len());
         let (mut slip_count, mut floor_count) = (0, 0);

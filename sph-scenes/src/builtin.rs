@@ -69,6 +69,8 @@ pub fn hydrostatic_tank() -> Scene {
             },
             motion: Motion::Static,
             layers: 2,
+            ramp_s: 0.0,
+            parent: None,
         }],
         pressure: MethodSpec::named("dfsph"),
         turbulence: MethodSpec::named("none"),
@@ -81,6 +83,9 @@ pub fn hydrostatic_tank() -> Scene {
             ..TimeStep::default()
         },
         seed: 0,
+        outflow: Vec::new(),
+        emitters: Vec::new(),
+        base_dir: None,
     }
 }
 
@@ -142,6 +147,8 @@ pub fn martin_moyce_dam_break(across: usize) -> Scene {
             },
             motion: Motion::Static,
             layers: 2,
+            ramp_s: 0.0,
+            parent: None,
         }],
         pressure: MethodSpec::named("dfsph"),
         turbulence: MethodSpec::named("none"),
@@ -157,6 +164,9 @@ pub fn martin_moyce_dam_break(across: usize) -> Scene {
             ..TimeStep::default()
         },
         seed: 0,
+        outflow: Vec::new(),
+        emitters: Vec::new(),
+        base_dir: None,
     }
 }
 
@@ -193,6 +203,8 @@ pub fn dam_break_cube() -> Scene {
             },
             motion: Motion::Static,
             layers: 1,
+            ramp_s: 0.0,
+            parent: None,
         }],
         pressure: method(
             "dfsph",
@@ -209,5 +221,8 @@ pub fn dam_break_cube() -> Scene {
             max_s: 2.5e-3,
         },
         seed: 0,
+        outflow: Vec::new(),
+        emitters: Vec::new(),
+        base_dir: None,
     }
 }

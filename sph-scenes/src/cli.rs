@@ -10,7 +10,7 @@ use crate::registry::MethodRegistry;
 use crate::runner::{ProgressMode, RunOptions, run_scene};
 use crate::scene::{MethodSpec, Scene};
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Turbulent free-surface liquids with SPH: MCVSPH and the methods it is compared with.
@@ -76,7 +76,8 @@ fn compare(args: &CompareArgs, registry: &MethodRegistry) -> Result<(), SceneErr
     for spec in &args.set {
         apply_override(&mut doc, spec)?;
     }
-    let scene = Scene::from_value(doc, &origin)?;
+    let mut scene = Scene::from_value(doc, &origin)?;
+    scene.base_dir = scene_base_dir(&args.scene);
     scene.validate()?;
     let mut methods = Vec::new();
     for p in &args.pressure {
@@ -182,6 +183,20 @@ pub fn load_scene_document(arg: &str) -> Result<(serde_json::Value, String), Sce
     Ok((value, arg.to_owned()))
 }
 
+/// The folder a scene argument's relative mesh paths resolve against: the scene file's
+/// folder, or `None` for a built-in scene (whose meshes are `builtin:` names).
+pub fn scene_base_dir(arg: &str) -> Option<PathBuf> {
+    if builtin_scene(arg).is_some() {
+        return None;
+    }
+    let parent = Path::new(arg).parent()?;
+    Some(if parent.as_os_str().is_empty() {
+        PathBuf::from(".")
+    } else {
+        parent.to_path_buf()
+    })
+}
+
 /// Applies the run options that change the scene (`--set`, `--pressure`, ...).
 pub fn scene_for_run(args: &RunArgs) -> Result<(Scene, String), SceneError> {
     let (mut doc, origin) = load_scene_document(&args.scene)?;
@@ -203,6 +218,7 @@ pub fn scene_for_run(args: &RunArgs) -> Result<(Scene, String), SceneError> {
         apply_override(&mut doc, spec)?;
     }
     let mut scene = Scene::from_value(doc, &origin)?;
+    scene.base_dir = scene_base_dir(&args.scene);
     if let Some(d) = args.duration {
         scene.duration_s = d as sph_core::Real;
     }

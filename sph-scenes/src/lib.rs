@@ -29,6 +29,7 @@ pub mod registry;
 pub mod runner;
 pub mod scene;
 pub mod series;
+pub mod solid_geometry;
 pub mod validation;
 
 pub use builder::{BuiltScene, build_scene};

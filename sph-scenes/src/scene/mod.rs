@@ -66,6 +66,58 @@ pub struct Scene {
     /// The seed of every random choice of the run.
     #[serde(default)]
     pub seed: u64,
+    /// Outflow boxes (open channel ends inside the domain): fluid entering one is removed and
+    /// counted, as fluid leaving the domain is. Default none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub outflow: Vec<BoxSpec>,
+    /// Inflow faces that emit fluid particles ([`EmitterSpec`]). Default none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub emitters: Vec<EmitterSpec>,
+    /// The folder relative mesh paths resolve against: the scene file's folder when the scene
+    /// was read from a file (set by the loader, not part of the file); `None` resolves them
+    /// against the working directory.
+    #[serde(skip)]
+    pub base_dir: Option<std::path::PathBuf>,
+}
+
+/// An inflow face (`sph_core::Emitter`): a rectangle centred at `center_m` emitting layers of
+/// particles along `normal` at `speed_m_s`, on a square lattice of the particle spacing (or
+/// `spacing_m`), between `start_s` and `end_s`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EmitterSpec {
+    /// Centre of the face (m).
+    pub center_m: [Real; 3],
+    /// Emission direction (any length, non-zero).
+    pub normal: [Real; 3],
+    /// Extents of the face along its two in-plane axes (m; see `sph_core::Emitter::axes`).
+    pub extent_m: [Real; 2],
+    /// Speed of the emitted fluid along the normal (m/s, >= 0).
+    pub speed_m_s: Real,
+    /// When emission starts (s). Default 0.
+    #[serde(default)]
+    pub start_s: Real,
+    /// When emission ends (s). Default: never (`null`).
+    #[serde(default)]
+    pub end_s: Option<Real>,
+    /// The lattice spacing (m). Default: the particle spacing `2 r`.
+    #[serde(default)]
+    pub spacing_m: Option<Real>,
+}
+
+impl EmitterSpec {
+    /// In sph-core's form.
+    pub fn emitter(&self) -> sph_core::Emitter {
+        sph_core::Emitter {
+            center_m: Vec3::from(self.center_m),
+            normal: Vec3::from(self.normal),
+            extent_m: self.extent_m,
+            speed_m_s: self.speed_m_s,
+            start_s: self.start_s,
+            end_s: self.end_s.unwrap_or(Real::INFINITY),
+            spacing_m: self.spacing_m,
+        }
+    }
 }
 
 fn default_rest_density() -> Real {
@@ -140,6 +192,20 @@ pub struct Solid {
     /// Layers of boundary particles (1 to 5).
     #[serde(default = "default_layers")]
     pub layers: usize,
+    /// Spin-up time (s, >= 0): the motion reaches its speed smoothly over this time
+    /// (`sph_boundary::RampedMotion`). Default 0: full speed from the start.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub ramp_s: Real,
+    /// The `name` of an earlier solid that carries this one (a propeller on a boat): this
+    /// solid's motion is then relative to the carrier's frame (`sph_boundary::ComposedMotion`),
+    /// with its centre and axis given where they are at t = 0. The carrier must not itself
+    /// be carried. Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parent: Option<String>,
+}
+
+fn is_zero(v: &Real) -> bool {
+    *v == 0.0
 }
 
 fn default_layers() -> usize {
@@ -230,11 +296,44 @@ pub enum Shape {
         #[serde(default = "default_true")]
         caps: bool,
     },
+    /// A triangle mesh from a Wavefront OBJ file (triangles only), its surface sampled into
+    /// boundary particles (`sph_boundary::sample_mesh_surface`). `path` is relative to the
+    /// scene file's folder, or `builtin:NAME` for a mesh shipped with this crate
+    /// (`builtin:bunny.obj`, `builtin:dragon.obj`: the Stanford models, 1 m tall, standing on
+    /// y = 0, centred in x and z).
+    Mesh {
+        /// The OBJ file.
+        path: String,
+        /// Where the mesh stands.
+        #[serde(default)]
+        placement: Placement,
+    },
+    /// A procedural propeller (`sph_boundary::propeller_mesh`) about its local +y axis
+    /// through the origin, placed by `placement`.
+    Propeller {
+        /// Hub, blades and pitch.
+        #[serde(default)]
+        geometry: sph_boundary::PropellerParams,
+        /// Where it stands.
+        #[serde(default)]
+        placement: Placement,
+    },
+    /// A procedural boat hull (`sph_boundary::hull_mesh`) along its local +x axis (bow
+    /// forward), keel at y = 0, placed by `placement`.
+    Boat {
+        /// Length, beam, depth and bow.
+        #[serde(default)]
+        geometry: sph_boundary::HullParams,
+        /// Where it stands.
+        #[serde(default)]
+        placement: Placement,
+    },
 }
 
 impl Shape {
     /// The area of the surface that is sampled with boundary particles (m^2), an upper bound
-    /// for a container with an open top: what [`Scene::validate`] budgets particles from.
+    /// for a container with an open top: what [`Scene::validate`] budgets particles from (0
+    /// for the mesh-based shapes, whose area the builder measures once the mesh exists).
     pub fn surface_area_m2(&self) -> f64 {
         let box_area = |min: &[Real; 3], max: &[Real; 3]| {
             let e: Vec<f64> = (0..3).map(|k| (max[k] - min[k]).abs() as f64).collect();
@@ -253,6 +352,50 @@ impl Shape {
                 let (r, l) = (*radius_m as f64, *length_m as f64);
                 2.0 * pi * r * l + if *caps { 2.0 * pi * r * r } else { 0.0 }
             }
+            // Known once the mesh is read or generated: the builder budgets these.
+            Shape::Mesh { .. } | Shape::Propeller { .. } | Shape::Boat { .. } => 0.0,
+        }
+    }
+}
+
+/// Where a mesh-based shape stands: `x' = R (scale x) + translation_m`, with `R` the rotation by
+/// `rotation.angle_deg` about `rotation.axis`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Placement {
+    /// Translation (m). Default 0.
+    pub translation_m: [Real; 3],
+    /// Rotation about an axis through the origin. Default none.
+    pub rotation: Rotation,
+    /// Uniform scale (> 0). Default 1.
+    pub scale: Real,
+}
+
+impl Default for Placement {
+    fn default() -> Self {
+        Self {
+            translation_m: [0.0; 3],
+            rotation: Rotation::default(),
+            scale: 1.0,
+        }
+    }
+}
+
+/// A rotation by `angle_deg` degrees (right-handed) about `axis`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Rotation {
+    /// The axis (any length; non-zero unless the angle is 0). Default +y.
+    pub axis: [Real; 3],
+    /// The angle (degrees). Default 0.
+    pub angle_deg: Real,
+}
+
+impl Default for Rotation {
+    fn default() -> Self {
+        Self {
+            axis: [0.0, 1.0, 0.0],
+            angle_deg: 0.0,
         }
     }
 }
@@ -459,6 +602,34 @@ impl Scene {
             }
             validate_shape(&format!("{path}.shape"), &s.shape)?;
             validate_motion(&format!("{path}.motion"), &s.motion)?;
+            if !(s.ramp_s >= 0.0 && s.ramp_s.is_finite()) {
+                return Err(SceneError::invalid(
+                    format!("{path}.ramp_s"),
+                    s.ramp_s,
+                    "a finite, non-negative number of seconds",
+                ));
+            }
+            if let Some(parent) = &s.parent {
+                let carrier = self.solids[..i].iter().find(|c| &c.name == parent);
+                match carrier {
+                    None => {
+                        let earlier: Vec<&str> = self.solids[..i].iter().map(|c| c.name.as_str()).collect();
+                        return Err(SceneError::invalid(
+                            format!("{path}.parent"),
+                            format!("`{parent}`"),
+                            format!("the name of an earlier solid (earlier: {})", earlier.join(", ")),
+                        ));
+                    }
+                    Some(c) if c.parent.is_some() => {
+                        return Err(SceneError::invalid(
+                            format!("{path}.parent"),
+                            format!("`{parent}`"),
+                            "a solid that is not itself carried by another",
+                        ));
+                    }
+                    Some(_) => {}
+                }
+            }
             boundary_estimate += s.shape.surface_area_m2() * s.layers as f64 / (spacing * spacing);
         }
         if boundary_estimate > MAX_BOUNDARY_PARTICLES as f64 {
@@ -484,6 +655,12 @@ impl Scene {
                 self.viscosity.boundary_m2_s,
                 "a non-negative viscosity in m^2/s",
             ));
+        }
+        for (i, b) in self.outflow.iter().enumerate() {
+            valid_box(&format!("outflow[{i}]"), &b.min, &b.max)?;
+        }
+        for (i, e) in self.emitters.iter().enumerate() {
+            e.emitter().validate(&format!("emitters[{i}]"))?;
         }
         self.time_step_config().validate("time_step")?;
         Ok(())
@@ -550,7 +727,42 @@ fn validate_shape(path: &str, shape: &Shape) -> Result<(), SceneError> {
             positive(&format!("{path}.radius_m"), *radius_m, "a positive radius in metres")?;
             positive(&format!("{path}.length_m"), *length_m, "a positive length in metres")
         }
+        Shape::Mesh { path: file, placement } => {
+            if file.trim().is_empty() {
+                return Err(SceneError::invalid(
+                    format!("{path}.path"),
+                    "\"\"",
+                    "an OBJ file path or builtin:NAME",
+                ));
+            }
+            validate_placement(&format!("{path}.placement"), placement)
+        }
+        Shape::Propeller { geometry, placement } => {
+            geometry.validate(&format!("{path}.geometry"))?;
+            validate_placement(&format!("{path}.placement"), placement)
+        }
+        Shape::Boat { geometry, placement } => {
+            geometry.validate(&format!("{path}.geometry"))?;
+            validate_placement(&format!("{path}.placement"), placement)
+        }
     }
+}
+
+fn validate_placement(path: &str, p: &Placement) -> Result<(), SceneError> {
+    finite3(&format!("{path}.translation_m"), &p.translation_m)?;
+    positive(&format!("{path}.scale"), p.scale, "a positive scale")?;
+    let angle = p.rotation.angle_deg;
+    if !angle.is_finite() {
+        return Err(SceneError::invalid(
+            format!("{path}.rotation.angle_deg"),
+            angle,
+            "a finite angle in degrees",
+        ));
+    }
+    if angle != 0.0 {
+        nonzero_axis(&format!("{path}.rotation.axis"), &p.rotation.axis)?;
+    }
+    Ok(())
 }
 
 fn nonzero_axis(path: &str, axis: &[Real; 3]) -> Result<(), SceneError> {
