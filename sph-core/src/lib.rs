@@ -50,7 +50,7 @@ pub use fluid::Fluid;
 pub use kernel::CubicSpline;
 pub use neighbors::{Neighborhood, PairList};
 pub use pair_sums::PairSums;
-pub use pressure::{PressureSolver, SolveReport};
+pub use pressure::{NoPressure, PressureSolver, SolveReport};
 pub use real::{Aabb, Mat3, Real, Vec3};
 pub use simd::Avx2;
 pub use simulation::{Simulation, SimulationConfig, StepTimings};

@@ -64,3 +64,20 @@ pub trait PressureSolver: Send + std::fmt::Debug {
     /// Makes the predicted velocities incompressible and applies the pressure acceleration.
     fn project(&mut self, ctx: &mut StepContext<'_>) -> Result<SolveReport, SimError>;
 }
+
+/// No pressure at all: `project` leaves the predicted velocities as they are, so the fluid
+/// moves under its non-pressure accelerations only (free fall, or exact streaming without
+/// gravity). The pressure counterpart of [`crate::NoTurbulence`], for tests of the step's own
+/// mechanics (boundaries, removal, emission, guards) and of turbulence models in isolation.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoPressure;
+
+impl PressureSolver for NoPressure {
+    fn name(&self) -> &'static str {
+        "no-pressure"
+    }
+
+    fn project(&mut self, _ctx: &mut StepContext<'_>) -> Result<SolveReport, SimError> {
+        Ok(SolveReport::none())
+    }
+}

@@ -6,24 +6,9 @@
 //! key.
 
 use sph_core::{
-    Aabb, Boundary, Emitter, Fluid, NoTurbulence, PressureSolver, Real, SimError, Simulation, SimulationConfig,
-    SolveReport, StepContext, Vec3,
+    Aabb, Boundary, Emitter, Fluid, NoPressure, NoTurbulence, Real, SimError, Simulation, SimulationConfig, Vec3,
 };
 use std::collections::{BTreeMap, BTreeSet};
-
-/// No pressure at all: with gravity and viscosity off, every particle keeps its velocity
-/// exactly, so where each one goes is known in advance.
-#[derive(Debug)]
-struct NoPressure;
-
-impl PressureSolver for NoPressure {
-    fn name(&self) -> &'static str {
-        "no-pressure"
-    }
-    fn project(&mut self, _ctx: &mut StepContext<'_>) -> Result<SolveReport, SimError> {
-        Ok(SolveReport::none())
-    }
-}
 
 const R: Real = 0.01;
 const D: Real = 2.0 * R;

@@ -3,23 +3,7 @@
 //! domain test), and a particle flown beyond any extent the grid can resolve (which used to
 //! make the grid's sizing loop count for ever).
 
-use sph_core::{
-    Aabb, Boundary, Fluid, NoTurbulence, PressureSolver, Real, SimError, Simulation, SimulationConfig, SolveReport,
-    StepContext, Vec3,
-};
-
-/// No pressure at all: the particles fall freely, which is all these tests need.
-#[derive(Debug)]
-struct NoPressure;
-
-impl PressureSolver for NoPressure {
-    fn name(&self) -> &'static str {
-        "no-pressure"
-    }
-    fn project(&mut self, _ctx: &mut StepContext<'_>) -> Result<SolveReport, SimError> {
-        Ok(SolveReport::none())
-    }
-}
+use sph_core::{Aabb, Boundary, Fluid, NoPressure, NoTurbulence, Real, SimError, Simulation, SimulationConfig, Vec3};
 
 const R: Real = 0.01;
 

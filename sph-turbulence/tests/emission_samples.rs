@@ -4,24 +4,10 @@
 //! fresh draw; MCVSPH itself runs through a `Simulation` that grows and shrinks.
 
 use sph_core::{
-    Aabb, Boundary, Emitter, Fluid, NoTurbulence, PressureSolver, Real, SimError, Simulation, SimulationConfig,
-    SolveReport, StepContext, TurbulenceModel, Vec3,
+    Aabb, Boundary, Emitter, Fluid, NoPressure, NoTurbulence, Real, Simulation, SimulationConfig, TurbulenceModel, Vec3,
 };
 use sph_turbulence::{McvsphModel, McvsphParams, VORTEX_SAMPLE_FIELD, VortexSampleSet, VortexSamplingParams};
 use std::collections::BTreeSet;
-
-/// No pressure: the block streams at its initial velocity.
-#[derive(Debug)]
-struct NoPressure;
-
-impl PressureSolver for NoPressure {
-    fn name(&self) -> &'static str {
-        "no-pressure"
-    }
-    fn project(&mut self, _ctx: &mut StepContext<'_>) -> Result<SolveReport, SimError> {
-        Ok(SolveReport::none())
-    }
-}
 
 const R: Real = 0.01;
 const D: Real = 2.0 * R;
