@@ -154,6 +154,16 @@ impl EmitterState {
         Self { layers: 0 }
     }
 
+    /// Layers emitted so far (checkpoints).
+    pub(crate) fn layers(&self) -> u64 {
+        self.layers
+    }
+
+    /// An emitter that has emitted `layers` layers (a resumed run).
+    pub(crate) fn with_layers(layers: u64) -> Self {
+        Self { layers }
+    }
+
     /// Emits every layer of `emitter` due by `time_s` into `fluid`; returns the number of
     /// particles added.
     pub(crate) fn emit(&mut self, emitter: &Emitter, fluid: &mut Fluid, time_s: f64) -> usize {

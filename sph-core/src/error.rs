@@ -6,14 +6,19 @@ use crate::real::Real;
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
     /// A particle's state became NaN or infinite.
-    #[error("non-finite {quantity} of fluid particle {particle} (id {id}) at step {step}, t = {time_s} s")]
+    #[error(
+        "non-finite {quantity} of fluid particle {particle} (id {id}, at {position_m:?} m) at step {step}, \
+         t = {time_s} s: the run diverged"
+    )]
     NonFinite {
-        /// Which quantity (position, velocity, density, ...).
+        /// Which quantity went bad first (`velocity` before `position`).
         quantity: &'static str,
         /// The particle's index at that step.
         particle: usize,
         /// The particle's stable id.
         id: u32,
+        /// Where it was (m; non-finite when the position went bad).
+        position_m: [Real; 3],
         /// The step.
         step: u64,
         /// The simulated time (s).
@@ -39,6 +44,37 @@ pub enum SimError {
         step: u64,
         /// The simulated time (s).
         time_s: Real,
+    },
+    /// A fluid particle moves faster than anything in the scene can drive it: the run is
+    /// exploding ([`crate::SimulationConfig::max_speed_m_s`]).
+    #[error(
+        "fluid particle {particle} (id {id}) at {position_m:?} m moves at {speed_m_s} m/s, above the \
+         scene's bound of {bound_m_s} m/s, at step {step}, t = {time_s} s: the run diverged (a smaller \
+         time step, a stricter solver tolerance or another scene set-up may help)"
+    )]
+    TooFast {
+        /// The particle's index at that step.
+        particle: usize,
+        /// The particle's stable id.
+        id: u32,
+        /// Where it was (m).
+        position_m: [Real; 3],
+        /// Its speed (m/s).
+        speed_m_s: Real,
+        /// The bound (m/s).
+        bound_m_s: Real,
+        /// The step.
+        step: u64,
+        /// The simulated time (s).
+        time_s: Real,
+    },
+    /// A checkpoint's state could not be read back.
+    #[error("checkpoint section `{section}`: {reason}")]
+    Checkpoint {
+        /// The section (`fluid`, `simulation`, a solver's or model's name).
+        section: &'static str,
+        /// What is wrong.
+        reason: String,
     },
     /// A solver stopped at its iteration limit and the caller asked for strictness.
     #[error(

@@ -163,6 +163,64 @@ impl FieldStore {
         self.names.is_empty()
     }
 
+    /// Writes every field (name, kind, data) for a checkpoint.
+    pub(crate) fn save_state(&self, out: &mut crate::StateWriter) {
+        out.usize(self.names.len());
+        for (name, data) in self.names.iter().zip(&self.data) {
+            out.str(name);
+            match data {
+                FieldData::Scalar(v) => {
+                    out.u8(0);
+                    out.reals(v);
+                }
+                FieldData::Vector(v) => {
+                    out.u8(1);
+                    out.vec3s(v);
+                }
+            }
+        }
+    }
+
+    /// Reads what [`FieldStore::save_state`] wrote into the fields registered here: the
+    /// same names, kinds and order (a fluid whose plugins were built from the same scene),
+    /// each `len` long.
+    pub(crate) fn restore_state(&mut self, state: &mut crate::StateReader<'_>, len: usize) -> Result<(), SimError> {
+        let mismatch = |reason: String| SimError::Checkpoint {
+            section: "fluid fields",
+            reason,
+        };
+        let count = state.usize()?;
+        if count != self.names.len() {
+            return Err(mismatch(format!(
+                "{count} fields, but this run registers {} ({})",
+                self.names.len(),
+                self.names.join(", ")
+            )));
+        }
+        for (name, data) in self.names.iter().zip(&mut self.data) {
+            let saved = state.string()?;
+            if &saved != name {
+                return Err(mismatch(format!("field `{saved}` where this run has `{name}`")));
+            }
+            let kind = state.u8()?;
+            match (kind, data) {
+                (0, FieldData::Scalar(v)) => *v = state.reals()?,
+                (1, FieldData::Vector(v)) => *v = state.vec3s()?,
+                _ => return Err(mismatch(format!("field `{name}` saved with another kind"))),
+            }
+        }
+        for (name, data) in self.names.iter().zip(&self.data) {
+            let n = match data {
+                FieldData::Scalar(v) => v.len(),
+                FieldData::Vector(v) => v.len(),
+            };
+            if n != len {
+                return Err(mismatch(format!("field `{name}` holds {n} values for {len} particles")));
+            }
+        }
+        Ok(())
+    }
+
     /// Applies `new[i] = old[perm[i]]` to every field.
     pub(crate) fn permute(&mut self, perm: &[u32]) {
         for data in &mut self.data {

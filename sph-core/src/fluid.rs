@@ -94,6 +94,58 @@ impl Fluid {
         }
     }
 
+    /// Writes every per-particle array, the registered fields and the id counter for a
+    /// checkpoint.
+    pub(crate) fn save_state(&self, out: &mut crate::StateWriter) {
+        out.vec3s(&self.positions);
+        out.vec3s(&self.velocities);
+        out.vec3s(&self.accelerations);
+        out.reals(&self.densities);
+        out.reals(&self.volumes);
+        out.u32s(&self.ids);
+        out.vec3s(&self.vorticity);
+        out.u32(self.next_id);
+        self.fields.save_state(out);
+    }
+
+    /// Reads what [`Fluid::save_state`] wrote into this fluid (whose fields were registered
+    /// by the same plugins); every array must have the same length.
+    pub(crate) fn restore_state(&mut self, state: &mut crate::StateReader<'_>) -> Result<(), SimError> {
+        let positions = state.vec3s()?;
+        let n = positions.len();
+        let velocities = state.vec3s()?;
+        let accelerations = state.vec3s()?;
+        let densities = state.reals()?;
+        let volumes = state.reals()?;
+        let ids = state.u32s()?;
+        let vorticity = state.vec3s()?;
+        let lengths = [
+            velocities.len(),
+            accelerations.len(),
+            densities.len(),
+            volumes.len(),
+            ids.len(),
+            vorticity.len(),
+        ];
+        if lengths.iter().any(|&l| l != n) {
+            return Err(SimError::Checkpoint {
+                section: "fluid",
+                reason: format!("arrays of different lengths ({n} positions, others {lengths:?})"),
+            });
+        }
+        let next_id = state.u32()?;
+        self.fields.restore_state(state, n)?;
+        self.positions = positions;
+        self.velocities = velocities;
+        self.accelerations = accelerations;
+        self.densities = densities;
+        self.volumes = volumes;
+        self.ids = ids;
+        self.vorticity = vorticity;
+        self.next_id = next_id;
+        Ok(())
+    }
+
     /// The number of particles.
     #[inline]
     pub fn len(&self) -> usize {

@@ -37,6 +37,7 @@ pub mod real;
 pub mod reduce;
 pub mod simd;
 pub mod simulation;
+pub mod state_codec;
 pub mod time_step;
 pub mod turbulence;
 
@@ -54,5 +55,6 @@ pub use pressure::{NoPressure, PressureSolver, SolveReport};
 pub use real::{Aabb, Mat3, Real, Vec3};
 pub use simd::Avx2;
 pub use simulation::{Simulation, SimulationConfig, StepTimings};
+pub use state_codec::{StateReader, StateWriter};
 pub use time_step::TimeStepConfig;
 pub use turbulence::{CorrectionStage, NoTurbulence, TurbulenceModel};

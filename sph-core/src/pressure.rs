@@ -63,6 +63,23 @@ pub trait PressureSolver: Send + std::fmt::Debug {
 
     /// Makes the predicted velocities incompressible and applies the pressure acceleration.
     fn project(&mut self, ctx: &mut StepContext<'_>) -> Result<SolveReport, SimError>;
+
+    /// Writes the state the solver keeps from one step to the next outside the fluid's
+    /// registered fields (which checkpoints carry with the fluid): random-number generators,
+    /// sample sets, step counters. A checkpoint stores the bytes; after a resume
+    /// [`restore_state`](Self::restore_state) reads them into a solver built from the same
+    /// parameters, and the run continues bit for bit. Solvers whose warm starts are registered fields keep the default,
+    /// which writes nothing.
+    fn save_state(&self, _out: &mut crate::StateWriter) -> Result<(), SimError> {
+        Ok(())
+    }
+
+    /// Reads what [`save_state`](Self::save_state) wrote, after [`init`](Self::init) on the
+    /// restored fluid; bytes left unread make the resume fail with
+    /// [`SimError::Checkpoint`].
+    fn restore_state(&mut self, _state: &mut crate::StateReader<'_>) -> Result<(), SimError> {
+        Ok(())
+    }
 }
 
 /// No pressure at all: `project` leaves the predicted velocities as they are, so the fluid

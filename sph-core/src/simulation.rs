@@ -15,6 +15,7 @@ use crate::pair_sums::{PairSums, measure_vorticity_and_pair_sums};
 use crate::pressure::{PressureSolver, SolveReport};
 use crate::real::{Aabb, Real, Vec3};
 use crate::reduce::max_f64;
+use crate::state_codec::{StateReader, StateWriter};
 use crate::time_step::TimeStepConfig;
 use crate::turbulence::{CorrectionStage, TurbulenceModel};
 use rayon::prelude::*;
@@ -67,6 +68,12 @@ pub struct SimulationConfig {
     pub strict_solver_limits: bool,
     /// The seed handed to plugins without a seed of their own.
     pub seed: u64,
+    /// A fluid particle faster than this many times the scene's reference speed, plus the
+    /// fastest boundary particle of the step, stops the run with [`SimError::TooFast`]. The
+    /// reference speed is the largest of `sqrt(2 |g| H)` (H: the initial scene's extent along
+    /// gravity), the fastest initial fluid particle and the fastest emitter; a scene where
+    /// all three are zero has no bound. Default 100; 0 switches the check off.
+    pub speed_bound_factor: Real,
 }
 
 impl Default for SimulationConfig {
@@ -83,6 +90,7 @@ impl Default for SimulationConfig {
             reorder_interval_steps: 4,
             strict_solver_limits: false,
             seed: 0,
+            speed_bound_factor: 100.0,
         }
     }
 }
@@ -140,6 +148,9 @@ pub struct Simulation {
     /// The box a fluid particle must stay in (the initial scene grown by
     /// [`ESCAPE_DISTANCE_SUPPORT_RADII`] support radii).
     resolvable: Aabb,
+    /// [`SimulationConfig::speed_bound_factor`] times the scene's reference speed (m/s);
+    /// infinite when there is no bound.
+    speed_bound_m_s: Real,
     last_divergence: SolveReport,
     last_density: SolveReport,
     timings: StepTimings,
@@ -194,6 +205,13 @@ impl Simulation {
                 ));
             }
         }
+        if !(config.speed_bound_factor >= 0.0 && config.speed_bound_factor.is_finite()) {
+            return Err(SimError::invalid(
+                "speed_bound_factor",
+                config.speed_bound_factor,
+                "a finite, non-negative factor (0 switches the speed check off)",
+            ));
+        }
         if !config.gravity_m_s2.iter().all(|g| g.is_finite()) {
             return Err(SimError::invalid(
                 "gravity_m_s2",
@@ -234,6 +252,12 @@ impl Simulation {
         }
         fluid.reserve_ids_after_existing();
         let emitter_states = config.emitters.iter().map(|_| EmitterState::new()).collect();
+        let reference = reference_speed(&fluid, &boundary, &config.emitters, config.gravity_m_s2);
+        let speed_bound_m_s = if config.speed_bound_factor > 0.0 && reference > 0.0 {
+            config.speed_bound_factor * reference
+        } else {
+            Real::INFINITY
+        };
         let mut sim = Self {
             fluid,
             boundary,
@@ -250,6 +274,7 @@ impl Simulation {
             emitted: 0,
             emitter_states,
             resolvable,
+            speed_bound_m_s,
             last_divergence: SolveReport::none(),
             last_density: SolveReport::none(),
             timings: StepTimings::default(),
@@ -278,6 +303,101 @@ impl Simulation {
         self.neighbors.invalidate_boundary();
         self.refresh_neighbors_and_densities();
         self.update_vorticity();
+    }
+
+    /// The version of [`Simulation::save_state`]'s layout; a checkpoint of another version
+    /// is refused.
+    pub const STATE_VERSION: u32 = 1;
+
+    /// Writes the state between two steps: time, step, the last time step, the removal and
+    /// emission counters and each emitter's progress, every fluid array and registered field,
+    /// and the pressure solver's and turbulence model's own state (each tagged with its
+    /// name). The boundary, the neighbour lists, the densities and the vorticity are not
+    /// written: [`Simulation::restore_state`] recomputes them from the positions and the
+    /// time exactly as the end of a step does.
+    pub fn save_state(&self, out: &mut StateWriter) -> Result<(), SimError> {
+        out.u32(Self::STATE_VERSION);
+        out.f64(self.time_s);
+        out.u64(self.step);
+        out.real(self.dt_prev);
+        out.usize(self.removed);
+        out.usize(self.emitted);
+        out.usize(self.emitter_states.len());
+        for e in &self.emitter_states {
+            out.u64(e.layers());
+        }
+        self.fluid.save_state(out);
+        let mut section = StateWriter::new();
+        self.pressure.save_state(&mut section)?;
+        out.str(self.pressure.name());
+        out.bytes(&section.into_bytes());
+        let mut section = StateWriter::new();
+        self.turbulence.save_state(&mut section)?;
+        out.str(self.turbulence.name());
+        out.bytes(&section.into_bytes());
+        Ok(())
+    }
+
+    /// Reads what [`Simulation::save_state`] wrote into this simulation, which must have been
+    /// built from the same scene (same solver, model, emitters and registered fields), then
+    /// moves the bodies to the saved time and rebuilds the neighbour lists, densities and
+    /// vorticity, so that the next step is the one the saved run would have taken. An error
+    /// leaves this simulation unusable (build a new one).
+    pub fn restore_state(&mut self, state: &mut StateReader<'_>) -> Result<(), SimError> {
+        let mismatch = |reason: String| SimError::Checkpoint {
+            section: "simulation",
+            reason,
+        };
+        let version = state.u32()?;
+        if version != Self::STATE_VERSION {
+            return Err(mismatch(format!(
+                "state version {version}, this build reads version {}",
+                Self::STATE_VERSION
+            )));
+        }
+        let time_s = state.f64()?;
+        let step = state.u64()?;
+        let dt_prev = state.real()?;
+        let removed = state.usize()?;
+        let emitted = state.usize()?;
+        let emitters = state.usize()?;
+        if emitters != self.emitter_states.len() {
+            return Err(mismatch(format!(
+                "{emitters} emitters, this scene has {}",
+                self.emitter_states.len()
+            )));
+        }
+        let mut layers = Vec::with_capacity(emitters);
+        for _ in 0..emitters {
+            layers.push(state.u64()?);
+        }
+        if !(time_s.is_finite() && time_s >= 0.0 && dt_prev.is_finite() && dt_prev > 0.0) {
+            return Err(mismatch(format!("time {time_s} s and last time step {dt_prev} s")));
+        }
+        self.fluid.restore_state(state)?;
+        let mut plugin_section = |expected: &'static str| -> Result<StateReader<'_>, SimError> {
+            let name = state.string()?;
+            if name != expected {
+                return Err(mismatch(format!("state of `{name}` where this run has `{expected}`")));
+            }
+            Ok(StateReader::new(state.bytes()?, expected))
+        };
+        let mut section = plugin_section(self.pressure.name())?;
+        self.pressure.restore_state(&mut section)?;
+        section.finish()?;
+        let mut section = plugin_section(self.turbulence.name())?;
+        self.turbulence.restore_state(&mut section)?;
+        section.finish()?;
+        state.finish()?;
+        self.time_s = time_s;
+        self.step = step;
+        self.dt_prev = dt_prev;
+        self.removed = removed;
+        self.emitted = emitted;
+        self.emitter_states = layers.into_iter().map(EmitterState::with_layers).collect();
+        self.boundary.update(self.time_s as Real);
+        self.refresh();
+        Ok(())
     }
 
     /// The per-particle pair sums the next step starts from.
@@ -587,36 +707,58 @@ impl Simulation {
         }
     }
 
-    /// A non-finite position or velocity, or a particle beyond the resolvable extent, stops
-    /// the run with an error naming the particle and the step.
+    /// A non-finite velocity or position, a particle faster than the scene's speed bound, or
+    /// a particle beyond the resolvable extent stops the run with an error naming the
+    /// particle, where it is, the step and the first quantity that went bad (the velocity is
+    /// updated before the position, so a non-finite velocity is named before the position it
+    /// spoils).
     fn check_state(&self) -> Result<(), SimError> {
         let (f, resolvable) = (&self.fluid, self.resolvable);
         let finite = |v: &Vec3| v.iter().all(|c| c.is_finite());
+        let bound = self.speed_bound_m_s + self.boundary.max_speed();
+        let bound2 = bound * bound;
         let bad = (0..f.len()).into_par_iter().find_first(|&i| {
-            !(finite(&f.positions[i]) && finite(&f.velocities[i]) && resolvable.contains(&f.positions[i]))
+            !(finite(&f.positions[i])
+                && finite(&f.velocities[i])
+                && f.velocities[i].norm_squared() <= bound2
+                && resolvable.contains(&f.positions[i]))
         });
         let Some(i) = bad else {
             return Ok(());
         };
         let (step, time_s) = (self.step, self.time_s as Real);
-        if finite(&f.positions[i]) && finite(&f.velocities[i]) {
-            return Err(SimError::Escaped {
-                particle: i,
-                id: f.ids[i],
-                position_m: f.positions[i].into(),
-                margin_m: ESCAPE_DISTANCE_SUPPORT_RADII * self.kernel.support_radius(),
+        let (particle, id, position_m) = (i, f.ids[i], f.positions[i].into());
+        if !finite(&f.velocities[i]) || !finite(&f.positions[i]) {
+            let quantity = if finite(&f.velocities[i]) {
+                "position"
+            } else {
+                "velocity"
+            };
+            return Err(SimError::NonFinite {
+                quantity,
+                particle,
+                id,
+                position_m,
                 step,
                 time_s,
             });
         }
-        Err(SimError::NonFinite {
-            quantity: if finite(&f.positions[i]) {
-                "velocity"
-            } else {
-                "position"
-            },
-            particle: i,
-            id: f.ids[i],
+        if f.velocities[i].norm_squared() > bound2 {
+            return Err(SimError::TooFast {
+                particle,
+                id,
+                position_m,
+                speed_m_s: f.velocities[i].norm(),
+                bound_m_s: bound,
+                step,
+                time_s,
+            });
+        }
+        Err(SimError::Escaped {
+            particle,
+            id,
+            position_m,
+            margin_m: ESCAPE_DISTANCE_SUPPORT_RADII * self.kernel.support_radius(),
             step,
             time_s,
         })
@@ -665,6 +807,26 @@ impl Simulation {
 /// Whether a particle at `p` stays: inside the domain (if any) and in no outflow box.
 fn stays(domain: Option<&Aabb>, outflow: &[Aabb], p: &Vec3) -> bool {
     domain.is_none_or(|d| d.contains(p)) && !outflow.iter().any(|b| b.contains(p))
+}
+
+/// The speed the scene can give the fluid (m/s): the largest of `sqrt(2 |g| H)` with `H`
+/// the initial fluid's and boundary's extent along gravity, the fastest initial fluid
+/// particle and the fastest emitter.
+fn reference_speed(fluid: &Fluid, boundary: &Boundary, emitters: &[Emitter], gravity: Vec3) -> Real {
+    let g = gravity.norm();
+    let fall = if g > 0.0 {
+        let down = gravity / g;
+        let heights = fluid.positions.iter().chain(&boundary.positions).map(|p| p.dot(&down));
+        let (lo, hi) = heights.fold((Real::INFINITY, Real::NEG_INFINITY), |(lo, hi), h| {
+            (lo.min(h), hi.max(h))
+        });
+        if hi >= lo { (2.0 * g * (hi - lo)).sqrt() } else { 0.0 }
+    } else {
+        0.0
+    };
+    let fluid_max = fluid.velocities.iter().map(|v| v.norm()).fold(0.0, Real::max);
+    let emitter_max = emitters.iter().map(|e| e.speed_m_s.abs()).fold(0.0, Real::max);
+    fall.max(fluid_max).max(emitter_max)
 }
 
 /// The box a fluid particle must stay in: the bounds of the initial fluid, boundary, domain

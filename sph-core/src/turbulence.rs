@@ -60,6 +60,23 @@ pub trait TurbulenceModel: Send + std::fmt::Debug {
     fn counters(&self) -> Vec<(&'static str, f64)> {
         Vec::new()
     }
+
+    /// Writes the state the model keeps from one step to the next outside the fluid's
+    /// registered fields (which checkpoints carry with the fluid): random-number generators,
+    /// sample sets, step counters. A checkpoint stores the bytes; after a resume
+    /// [`restore_state`](Self::restore_state) reads them into a model built from the same
+    /// parameters, and the run continues bit for bit. Stateless models keep the default,
+    /// which writes nothing.
+    fn save_state(&self, _out: &mut crate::StateWriter) -> Result<(), SimError> {
+        Ok(())
+    }
+
+    /// Reads what [`save_state`](Self::save_state) wrote, after [`init`](Self::init) on the
+    /// restored fluid; bytes left unread make the resume fail with
+    /// [`SimError::Checkpoint`].
+    fn restore_state(&mut self, _state: &mut crate::StateReader<'_>) -> Result<(), SimError> {
+        Ok(())
+    }
 }
 
 /// No turbulence model: the pipeline has no special case for "none".

@@ -78,11 +78,13 @@ fn a_diverging_particle_stops_the_run_instead_of_leaving_the_domain() {
     sim.step().unwrap();
     sim.fluid.velocities[5] = Vec3::new(Real::NAN, 0.0, 0.0);
     // (The NaN speed makes the time step NaN, so every particle goes non-finite; the first is
-    // reported.)
+    // reported, and its velocity went bad before its position.)
     let e = sim.step().unwrap_err();
+    let text = e.to_string();
     match e {
         SimError::NonFinite { quantity, step, .. } => {
-            assert_eq!((quantity, step), ("position", 2));
+            assert_eq!((quantity, step), ("velocity", 2));
+            assert!(text.contains(" m) at step 2") && text.contains("diverged"), "{text}");
         }
         other => panic!("expected NonFinite, got {other}"),
     }
@@ -91,8 +93,13 @@ fn a_diverging_particle_stops_the_run_instead_of_leaving_the_domain() {
 
 #[test]
 fn a_particle_beyond_the_resolvable_extent_is_an_error_naming_it() {
-    // No domain: a particle shot away at 1e9 m/s is 1e5 support radii out after one step.
-    let mut sim = simulation(block(4), SimulationConfig::default()).unwrap();
+    // No domain and no speed bound: a particle shot away at 1e9 m/s is 1e5 support radii out
+    // after one step.
+    let config = SimulationConfig {
+        speed_bound_factor: 0.0,
+        ..SimulationConfig::default()
+    };
+    let mut sim = simulation(block(4), config).unwrap();
     sim.step().unwrap();
     let id = sim.fluid.ids[9];
     sim.fluid.velocities[9] = Vec3::new(0.0, 1.0e9, 0.0);
@@ -111,4 +118,44 @@ fn a_particle_beyond_the_resolvable_extent_is_an_error_naming_it() {
         other => panic!("expected Escaped, got {other}"),
     }
     assert!(text.contains("resolvable extent") && text.contains("step 2"), "{text}");
+}
+
+#[test]
+fn a_particle_faster_than_the_scene_can_drive_it_stops_the_run_naming_it() {
+    // A block 4 spacings high under gravity: the bound is 100 sqrt(2 g H), a few m/s here.
+    let mut sim = simulation(block(4), SimulationConfig::default()).unwrap();
+    sim.step().unwrap();
+    let id = sim.fluid.ids[9];
+    sim.fluid.velocities[9] = Vec3::new(0.0, 1.0e4, 0.0);
+    let e = sim.step().unwrap_err();
+    let text = e.to_string();
+    match e {
+        SimError::TooFast {
+            id: got,
+            step,
+            speed_m_s,
+            bound_m_s,
+            position_m,
+            ..
+        } => {
+            assert_eq!((got, step), (id, 2));
+            assert!(
+                speed_m_s > bound_m_s && bound_m_s > 10.0 && bound_m_s < 1000.0,
+                "{text}"
+            );
+            assert!(position_m.iter().all(|c| c.is_finite()));
+        }
+        other => panic!("expected TooFast, got {other}"),
+    }
+    assert!(
+        text.contains("m/s") && text.contains("step 2") && !text.contains('\n'),
+        "{text}"
+    );
+    // A bad factor is refused, naming the key.
+    let config = SimulationConfig {
+        speed_bound_factor: -1.0,
+        ..SimulationConfig::default()
+    };
+    let e = simulation(block(3), config).unwrap_err();
+    assert!(e.to_string().contains("speed_bound_factor"), "{e}");
 }

@@ -16,6 +16,10 @@ pub(crate) fn tolerance_percent(path: &str, field: &str, value: Real) -> Result<
 }
 
 /// An iteration range: `min <= max`, `max >= 1`.
+/// The most iterations a solve may be given: a solve that has not converged in a thousand
+/// iterations will not in a million, and an unbounded count lets one step run for hours.
+pub(crate) const MAX_ITERATIONS: u32 = 1000;
+
 pub(crate) fn iteration_range(
     path: &str,
     min_field: &str,
@@ -23,8 +27,12 @@ pub(crate) fn iteration_range(
     max_field: &str,
     max: u32,
 ) -> Result<(), SimError> {
-    if max < 1 {
-        return Err(SimError::invalid(format!("{path}.{max_field}"), max, "at least 1"));
+    if !(1..=MAX_ITERATIONS).contains(&max) {
+        return Err(SimError::invalid(
+            format!("{path}.{max_field}"),
+            max,
+            format!("from 1 to {MAX_ITERATIONS} iterations"),
+        ));
     }
     if min > max {
         return Err(SimError::invalid(

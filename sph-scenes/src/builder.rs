@@ -1,9 +1,11 @@
-//! From a scene to a running [`Simulation`]: fluid sampling, solids, methods.
+//! From a scene to a running [`Simulation`]: fluid sampling, solids, methods; what the builder
+//! refuses before the simulation exists (the particle budget, speeds, reach) is in `limits`.
 
 use crate::error::SceneError;
 use crate::registry::MethodRegistry;
 use crate::scene::{
-    BoxSpec, EmitterSpec, MAX_BOUNDARY_PARTICLES, Motion, Scene, Shape, block_positions, volume_matched_spacing,
+    BoxSpec, DEFAULT_MAX_PARTICLES, EmitterSpec, MAX_BOUNDARY_PARTICLES, Motion, Scene, Shape, block_positions,
+    volume_matched_spacing,
 };
 use crate::solid_geometry::{SolidRegion, flag_overlaps, shape_mesh};
 use sph_boundary::{
@@ -11,6 +13,10 @@ use sph_boundary::{
     sample_box_container_with_open_faces, sample_cylinder, sample_mesh_surface, sample_sphere,
 };
 use sph_core::{BodyMotion, Boundary, CubicSpline, Fluid, Real, Simulation, SimulationConfig, Vec3};
+
+mod limits;
+
+use limits::{check_particle_budget, check_within_reach, solid_speed};
 
 /// A built scene: the simulation and the scene as it runs (every default filled in).
 #[derive(Debug)]
@@ -189,10 +195,55 @@ pub fn shape_friction(shape: &Shape, points: &[Vec3]) -> Option<Vec<Real>> {
     Some(weights)
 }
 
-/// Validates a scene and builds its simulation with the registry's methods.
+/// How [`build_scene_with`] builds a scene.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BuildOptions {
+    /// The most particles the scene may create, estimated before any is allocated
+    /// ([`Scene::particle_estimate`]: fluid, boundary and one step's emission). Default
+    /// [`DEFAULT_MAX_PARTICLES`]; a scene above it is refused with an error naming its largest
+    /// part and the estimate.
+    pub max_particles: usize,
+    /// The most particles the mesh-based solids (`mesh`, `propeller`, `boat`) may take,
+    /// estimated from their meshes' areas (part of `max_particles`). A mesh particle costs
+    /// about a hundred lattice particles' time to sample, so a caller that must build quickly
+    /// limits these separately. Default [`DEFAULT_MAX_PARTICLES`].
+    pub max_mesh_particles: usize,
+}
+
+impl Default for BuildOptions {
+    fn default() -> Self {
+        Self {
+            max_particles: DEFAULT_MAX_PARTICLES,
+            max_mesh_particles: DEFAULT_MAX_PARTICLES,
+        }
+    }
+}
+
+/// Validates a scene and builds its simulation with the registry's methods, with the
+/// default [`BuildOptions`].
 pub fn build_scene(scene: &Scene, registry: &MethodRegistry) -> Result<BuiltScene, SceneError> {
+    build_scene_with(scene, registry, &BuildOptions::default())
+}
+
+/// Validates a scene and builds its simulation with the registry's methods. The particle
+/// budget ([`BuildOptions::max_particles`]) is checked once the meshes are read, before any
+/// particle is allocated.
+pub fn build_scene_with(
+    scene: &Scene,
+    registry: &MethodRegistry,
+    options: &BuildOptions,
+) -> Result<BuiltScene, SceneError> {
     scene.validate()?;
     let r = scene.particle_radius_m;
+    let d = 2.0 * r;
+    let meshes = scene
+        .solids
+        .iter()
+        .enumerate()
+        .map(|(i, s)| shape_mesh(&s.shape, scene.base_dir.as_deref(), &format!("solids[{i}].shape")))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mesh_areas: Vec<Option<f64>> = meshes.iter().map(|m| m.as_ref().map(|m| m.area_m2() as f64)).collect();
+    check_particle_budget(scene, &mesh_areas, options)?;
     let kernel = CubicSpline::for_particle_radius(r);
     let mut fluid = Fluid::new(r, scene.rest_density_kg_m3);
     for b in &scene.fluid_blocks {
@@ -202,12 +253,10 @@ pub fn build_scene(scene: &Scene, registry: &MethodRegistry) -> Result<BuiltScen
         }
     }
     let mut boundary = Boundary::new();
-    let d = 2.0 * r;
     let mut carve = vec![false; fluid.len()];
     let mut mesh_particles = 0.0f64;
-    for (i, s) in scene.solids.iter().enumerate() {
+    for ((i, s), mesh) in scene.solids.iter().enumerate().zip(meshes) {
         let key = format!("solids[{i}].shape");
-        let mesh = shape_mesh(&s.shape, scene.base_dir.as_deref(), &key)?;
         if let Some(m) = &mesh {
             mesh_particles += m.area_m2() as f64 * s.layers as f64 / (d as f64 * d as f64);
             if mesh_particles > MAX_BOUNDARY_PARTICLES as f64 {
@@ -222,6 +271,15 @@ pub fn build_scene(scene: &Scene, registry: &MethodRegistry) -> Result<BuiltScen
             }
         }
         let points = shape_points(&s.shape, mesh.as_ref(), d, s.layers)?;
+        let speed = solid_speed(scene, i, &points);
+        if speed > scene.resolvable_speed_m_s() {
+            return Err(SceneError::invalid(
+                format!("solids[{i}].motion"),
+                format!("{speed:.3e} m/s at its fastest particle"),
+                scene.speed_allowed(),
+            ));
+        }
+        check_within_reach(scene, i, &points, speed)?;
         // No fluid starts inside a solid, nor (for a mesh, whose particles lie on its
         // surface) closer than one spacing to its particles.
         let region = SolidRegion::of(&s.shape, mesh.as_ref(), wall_offset(r) + s.layers as Real * d);
@@ -241,16 +299,25 @@ pub fn build_scene(scene: &Scene, registry: &MethodRegistry) -> Result<BuiltScen
             let body = boundary.bodies.len() - 1;
             boundary.set_body_friction(body, &weights).ok_or_else(|| {
                 SceneError::invalid(
-                    format!("solids.{i}.shape"),
+                    format!("solids[{i}].shape"),
                     "friction weights",
                     "one weight per sampled particle",
                 )
             })?;
         }
     }
+    let sampled = fluid.len();
     if carve.iter().any(|&c| c) {
         let keep: Vec<bool> = carve.iter().map(|&c| !c).collect();
         fluid.retain(&keep);
+    }
+    // A run needs fluid at its start (the step refuses an empty fluid): say so now, and why.
+    if fluid.is_empty() {
+        return Err(SceneError::invalid(
+            "fluid_blocks",
+            format!("{sampled} particles, every one inside a solid or within a spacing of a mesh's particles"),
+            "blocks with some fluid outside the solids",
+        ));
     }
     let (pressure, pressure_spec) = registry.build_pressure(&scene.pressure, "pressure")?;
     let (turbulence, turbulence_spec) = registry.build_turbulence(&scene.turbulence, "turbulence")?;
@@ -266,7 +333,15 @@ pub fn build_scene(scene: &Scene, registry: &MethodRegistry) -> Result<BuiltScen
         seed: scene.seed,
         ..SimulationConfig::default()
     };
+    let before = fluid.len();
     let simulation = Simulation::new(fluid, boundary, config, pressure, turbulence)?;
+    if simulation.fluid.is_empty() {
+        return Err(SceneError::invalid(
+            "fluid_blocks",
+            format!("{before} particles, none inside the domain and outside every outflow box"),
+            "blocks with some fluid inside the domain and outside the outflow boxes",
+        ));
+    }
     let mut resolved = scene.clone();
     resolved.pressure = pressure_spec;
     resolved.turbulence = turbulence_spec;

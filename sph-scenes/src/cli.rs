@@ -3,8 +3,10 @@
 
 use crate::builder::build_scene;
 use crate::builtin::{BUILTIN_SCENES, CATALOGUE, builtin, builtin_scene, radius_for_fluid_particles};
+use crate::checkpoint::{latest_checkpoint, resume_from_file};
 use crate::error::SceneError;
 use crate::output::FrameFormat;
+use crate::output::particle_frame::FieldSelection;
 use crate::overrides::apply_override;
 use crate::registry::MethodRegistry;
 use crate::runner::{ProgressMode, RunOptions, run_scene};
@@ -12,6 +14,8 @@ use crate::scene::{MethodSpec, Scene};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
 
 /// Turbulent free-surface liquids with SPH: MCVSPH and the methods it is compared with.
 #[derive(Debug, Parser)]
@@ -35,8 +39,30 @@ pub enum Command {
     Methods,
     /// Run a scene and write metrics.csv, scene.json and particle frames.
     Run(RunArgs),
+    /// Continue a run from its newest checkpoint (written by `--checkpoint-every` or on
+    /// Ctrl-C), appending to its metrics.csv and frames.
+    Resume(ResumeArgs),
     /// Run one scene with several methods and compare the paper's measures.
     Compare(CompareArgs),
+}
+
+/// The options of `sph resume`.
+#[derive(Debug, clap::Args)]
+pub struct ResumeArgs {
+    /// The run's output directory (holding `checkpoint_*.bin`), or one checkpoint file.
+    pub dir: PathBuf,
+    /// Run this many more simulated seconds (default: to the run's own end).
+    #[arg(long, conflicts_with = "until")]
+    pub duration: Option<f64>,
+    /// Run until this simulated time (s).
+    #[arg(long)]
+    pub until: Option<f64>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// The options of `sph compare`.
@@ -151,9 +177,20 @@ pub struct RunArgs {
     /// Particle frames per simulated second (0: none).
     #[arg(long, default_value_t = 30.0)]
     pub fps: f64,
-    /// Frame formats, comma-separated: `ply` (binary little-endian PLY).
+    /// Frame formats, comma-separated: `ply` (binary little-endian PLY), `vtk` (ParaView's
+    /// XML `.vtu`, with `fluid.pvd` listing the frames' times), `vtk-legacy` (`.vtk`), `bgeo`
+    /// (Houdini's classic binary geometry, as partio and splashsurf read it), `bgeo.gz`.
     #[arg(long, default_value = "ply", value_name = "LIST")]
     pub format: String,
+    /// Fluid attributes the frames carry, comma-separated (`all`, or from `velocity`,
+    /// `density`, `vorticity` (|curl v|), `vorticity_vector`, `id` and the fields the
+    /// turbulence model registers, e.g. `micro_rotation`); positions are always written.
+    #[arg(long, default_value = "all", value_name = "LIST")]
+    pub fields: String,
+    /// Also write the boundary particles of every frame (`boundary_NNNNN.EXT`: velocity,
+    /// volume and the index of the body), so that moving bodies show in a viewer.
+    #[arg(long)]
+    pub export_boundary: bool,
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
@@ -167,6 +204,10 @@ pub struct RunArgs {
     /// Override one scene key by its dotted path, e.g. `--set fluid_blocks.0.velocity_m_s=[1,0,0]`.
     #[arg(long = "set", value_name = "PATH=JSON")]
     pub set: Vec<String>,
+    /// Write a checkpoint every this many simulated seconds (`checkpoint_SSSSSSSS.bin`, for
+    /// `sph resume`); Ctrl-C always writes one after the current step.
+    #[arg(long, value_name = "S")]
+    pub checkpoint_every: Option<f64>,
 }
 
 /// The resolution `--scale` asks for.
@@ -216,9 +257,8 @@ pub fn load_scene_document_at(
         path: path.clone(),
         source,
     })?;
-    let de = &mut serde_json::Deserializer::from_str(&text);
-    let mut value: serde_json::Value =
-        serde_path_to_error::deserialize(de).map_err(|e| crate::error::parse_error(arg, e))?;
+    // Refuses duplicate keys at any depth, as `Scene::from_json` does.
+    let mut value = Scene::document_from_json(&text, arg)?;
     if scale == Scale::Paper {
         return Err(SceneError::invalid(
             "--scale",
@@ -319,15 +359,19 @@ fn run(args: &RunArgs, registry: &MethodRegistry) -> Result<(), SceneError> {
         ));
     }
     let formats = FrameFormat::parse_list("--format", &args.format)?;
+    let fields = FieldSelection::parse("--fields", &args.fields)?;
     let (scene, name) = scene_for_run(args)?;
     // Everything is validated and built before the output directory is created.
     let mut built = build_scene(&scene, registry)?;
+    fields.check("--fields", &built.simulation.fluid)?;
     built.simulation.set_strict_solver_limits(args.strict);
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&name));
     let opts = RunOptions {
         out_dir: Some(out.clone()),
         frames_per_second: args.fps,
         formats,
+        fields,
+        export_boundary: args.export_boundary,
         max_steps: args.steps,
         duration_s: if args.steps.is_some() {
             f64::INFINITY
@@ -340,6 +384,9 @@ fn run(args: &RunArgs, registry: &MethodRegistry) -> Result<(), SceneError> {
             ProgressMode::Auto
         },
         keep_metrics: false,
+        checkpoint_every_s: args.checkpoint_every,
+        resume: None,
+        interrupt: Some(interrupt_flag()),
     };
     let fluid = built.simulation.fluid.len();
     let boundary = built.simulation.boundary.len();
@@ -362,6 +409,93 @@ fn run(args: &RunArgs, registry: &MethodRegistry) -> Result<(), SceneError> {
             rate * 1e-6,
             summary.frames_written,
             summary.removed_particles
+        );
+    }
+    Ok(())
+}
+
+/// A flag that Ctrl-C (SIGINT) sets: the run stops after its current step with a
+/// checkpoint. Installed once per process; a second Ctrl-C while the step finishes does
+/// nothing more.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let set = Arc::clone(&flag);
+        // Without a handler (another one is installed) Ctrl-C ends the process as usual;
+        // every file on disk is whole either way.
+        let _ = ctrlc::set_handler(move || set.store(true, Ordering::SeqCst));
+        flag
+    })
+    .clone()
+}
+
+fn resume(args: &ResumeArgs, registry: &MethodRegistry) -> Result<(), SceneError> {
+    let (dir, file) = if args.dir.is_file() {
+        let dir = args
+            .dir
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."));
+        (dir, args.dir.clone())
+    } else {
+        let file = latest_checkpoint(&args.dir)?.ok_or_else(|| {
+            SceneError::invalid(
+                "DIR",
+                args.dir.display(),
+                "a run directory holding checkpoint_*.bin (written by `sph run --checkpoint-every S` or on Ctrl-C)",
+            )
+        })?;
+        (args.dir.clone(), file)
+    };
+    let resumed = resume_from_file(&file, registry)?;
+    // Writes a killed run cut short under their temporary names, never renamed into place.
+    if let Ok(entries) = std::fs::read_dir(&dir) {
+        for entry in entries.flatten() {
+            if entry.file_name().to_string_lossy().ends_with(".partial") {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
+    let mut built = resumed.built;
+    let t0 = built.simulation.time();
+    built
+        .simulation
+        .set_strict_solver_limits(resumed.progress.settings.strict);
+    let mut opts = RunOptions::resumed(dir.clone(), resumed.progress, args.quiet)?;
+    for (key, v) in [("--duration", args.duration), ("--until", args.until)] {
+        if let Some(v) = v
+            && !(v.is_finite() && v >= 0.0)
+        {
+            return Err(SceneError::invalid(
+                key,
+                v,
+                "a non-negative number of simulated seconds",
+            ));
+        }
+    }
+    if let Some(d) = args.duration {
+        opts.duration_s = t0 + d;
+        opts.max_steps = None;
+    }
+    if let Some(u) = args.until {
+        opts.duration_s = u;
+        opts.max_steps = None;
+    }
+    opts.interrupt = Some(interrupt_flag());
+    if !args.quiet {
+        eprintln!(
+            "sph: resuming {} at step {}, t = {t0:.4} s, until t = {} s",
+            file.display(),
+            built.simulation.steps_done(),
+            opts.duration_s
+        );
+    }
+    let summary = run_scene(&mut built, &opts, |_, _| {})?;
+    if !args.quiet {
+        eprintln!(
+            "sph: done: step {}, {:.4} s simulated in {:.2} s wall, {} frames in all",
+            summary.steps, summary.simulated_s, summary.wall_s, summary.frames_written
         );
     }
     Ok(())
@@ -408,6 +542,7 @@ fn dispatch(cli: Cli, registry: &MethodRegistry) -> Result<(), SceneError> {
         }
         Command::Compare(args) => with_threads(args.threads, || compare(&args, registry)),
         Command::Run(args) => with_threads(args.threads, || run(&args, registry)),
+        Command::Resume(args) => with_threads(args.threads, || resume(&args, registry)),
     }
 }
 
@@ -427,13 +562,18 @@ fn with_threads(
 }
 
 /// The whole `sph` program with the methods of `registry`. Exit status 2 for bad input
-/// (unknown keys, out-of-range values, missing files), 1 for a run that failed (a diverging
-/// state, a solver limit under `--strict`, a write error).
+/// (unknown keys, out-of-range values, missing files, a checkpoint that cannot be resumed),
+/// 1 for a run that failed (a diverging state, a solver limit under `--strict`, a write
+/// error), 130 for a run stopped by Ctrl-C (after writing a checkpoint).
 pub fn main_with_registry(registry: MethodRegistry) -> ExitCode {
     let cli = Cli::parse();
     match dispatch(cli, &registry) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
+            if matches!(e, SceneError::Interrupted { .. }) {
+                eprintln!("sph: {e}");
+                return ExitCode::from(130);
+            }
             eprintln!("sph: error: {e}");
             if e.is_input_error() {
                 ExitCode::from(2)

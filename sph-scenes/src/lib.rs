@@ -16,6 +16,7 @@
 pub mod builder;
 pub mod builtin;
 pub mod builtin_methods;
+pub mod checkpoint;
 #[cfg(feature = "cli")]
 pub mod cli;
 #[cfg(feature = "cli")]
@@ -28,6 +29,7 @@ pub mod plot;
 pub mod registry;
 pub mod runner;
 pub mod scene;
+pub mod scene_fuzz;
 pub mod series;
 pub mod solid_geometry;
 pub mod solid_interiors;

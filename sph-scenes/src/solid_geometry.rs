@@ -172,6 +172,12 @@ pub fn flag_overlaps(
 ) -> usize {
     let mut grid = UniformGrid::default();
     let near = clearance_m > 0.0 && !boundary_points.is_empty();
+    // Only fluid within the clearance of the particles' bounds is looked up in the grid (a
+    // point far from the grid would take cell coordinates beyond any integer).
+    let reach = Aabb::from_points(boundary_points).map(|b| {
+        let c = Vec3::repeat(clearance_m);
+        Aabb::new(b.min - c, b.max + c)
+    });
     if near {
         grid.build(boundary_points, clearance_m);
     }
@@ -182,7 +188,7 @@ pub fn flag_overlaps(
             continue;
         }
         let mut hit = region.contains(p);
-        if !hit && near {
+        if !hit && near && reach.is_some_and(|b| b.contains(p)) {
             grid.for_each_candidate(grid.raw_coords(p), |j| {
                 hit |= (boundary_points[j as usize] - p).norm_squared() < c2;
             });

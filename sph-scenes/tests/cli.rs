@@ -263,6 +263,18 @@ fn an_unknown_frame_format_and_oversized_walls_are_refused() {
         &["--format", "vtkx"],
         &["--format", "vtkx", "ply"],
     );
+    refused(
+        "fields",
+        &v.to_string(),
+        &["--fields", "density,pressure_x"],
+        &["--fields", "pressure_x", "vorticity_vector", "kappa"],
+    );
+    refused(
+        "checkpoint-every",
+        &v.to_string(),
+        &["--checkpoint-every", "0"],
+        &["--checkpoint-every", "0", "positive"],
+    );
     // Walls of a 300 m box at the dam break's radius would take about 1e11 particles.
     let mut v = dam_break_json();
     v["solids"][0]["shape"]["max"] = serde_json::json!([300.0, 300.0, 300.0]);
@@ -272,6 +284,62 @@ fn an_unknown_frame_format_and_oversized_walls_are_refused() {
         &[],
         &["particle_radius_m", "boundary particles"],
     );
+}
+
+/// Every frame format, a field selection and the boundary frames: each file is there, the
+/// PLY carries only the selected fields, the collections list the VTK frames with times.
+#[test]
+fn every_format_the_field_selection_and_boundary_frames_are_written() {
+    let out = scratch("formats").join("out");
+    let o = sph(&[
+        "run",
+        "hydrostatic",
+        "--steps",
+        "3",
+        "--fps",
+        "1000",
+        "--format",
+        "ply,vtk,vtk-legacy,bgeo,bgeo.gz",
+        "--fields",
+        "density,id",
+        "--export-boundary",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for stem in ["frame_00000", "frame_00001", "boundary_00000", "boundary_00001"] {
+        for ext in ["ply", "vtu", "vtk", "bgeo", "bgeo.gz"] {
+            assert!(out.join(format!("{stem}.{ext}")).exists(), "{stem}.{ext}");
+        }
+    }
+    let ply = std::fs::read(out.join("frame_00000.ply")).unwrap();
+    let head = String::from_utf8_lossy(&ply[..300.min(ply.len())]);
+    let end = head.find("end_header").unwrap();
+    let properties: Vec<&str> = head[..end]
+        .lines()
+        .filter_map(|l| l.strip_prefix("property "))
+        .collect();
+    assert_eq!(
+        properties,
+        ["float x", "float y", "float z", "float density", "int id"],
+        "{head}"
+    );
+    let boundary = std::fs::read(out.join("boundary_00000.ply")).unwrap();
+    let head = String::from_utf8_lossy(&boundary[..400.min(boundary.len())]);
+    assert!(
+        head.contains("property float volume\n") && head.contains("property int body\n"),
+        "{head}"
+    );
+    for (pvd, stem) in [("fluid.pvd", "frame"), ("boundary.pvd", "boundary")] {
+        let text = std::fs::read_to_string(out.join(pvd)).unwrap();
+        assert_eq!(text.matches("<DataSet ").count(), 4, "{pvd}: frames 0 to 3\n{text}");
+        assert!(text.contains(&format!("file=\"{stem}_00003.vtu\"")), "{text}");
+    }
+    let gz = std::fs::read(out.join("frame_00000.bgeo.gz")).unwrap();
+    assert_eq!(&gz[..2], [0x1f, 0x8b], "gzip magic");
+    let bgeo = std::fs::read(out.join("frame_00000.bgeo")).unwrap();
+    assert_eq!(&bgeo[..5], b"BgeoV");
 }
 
 /// `--strict`: a solver that stops at its iteration limit ends the run with exit status 1 and

@@ -27,7 +27,8 @@ use crate::sampling::{VortexSampleSet, VortexSamplingParams};
 use crate::vortex_method::VortexCorrector;
 use serde::{Deserialize, Serialize};
 use sph_core::{
-    CorrectionStage, CubicSpline, Fluid, InitContext, Neighborhood, Real, SimError, StepContext, TurbulenceModel, Vec3,
+    CorrectionStage, CubicSpline, Fluid, InitContext, Neighborhood, Real, SimError, StateReader, StateWriter,
+    StepContext, TurbulenceModel, Vec3,
 };
 
 /// The parameters of [`McvsphModel`]: the pre-sampling (Alg. 2, line 1), the correction of
@@ -173,6 +174,27 @@ impl TurbulenceModel for McvsphModel {
         self.samples = Some(set);
         self.corrector.register_fields(ctx.fluid)?;
         Ok(())
+    }
+
+    /// The sample set's generator, target and counter (its membership is the
+    /// `vortex_sample` field, which the fluid carries).
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), SimError> {
+        out.bool(self.samples.is_some());
+        match &self.samples {
+            Some(set) => set.save_state(out),
+            None => Ok(()),
+        }
+    }
+
+    fn restore_state(&mut self, state: &mut StateReader<'_>) -> Result<(), SimError> {
+        match (state.bool()?, &mut self.samples) {
+            (true, Some(set)) => set.restore_state(state),
+            (false, None) => Ok(()),
+            _ => Err(SimError::Checkpoint {
+                section: Self::NAME,
+                reason: "the sample set was saved before or after the model's init".into(),
+            }),
+        }
     }
 
     /// The vorticity loss of Alg. 1 from `u(n)`, `a` and `dt`.

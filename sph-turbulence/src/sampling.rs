@@ -14,7 +14,7 @@ use crate::validation::require;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
-use sph_core::{FieldId, Fluid, Real, SimError};
+use sph_core::{FieldId, Fluid, Real, SimError, StateReader, StateWriter};
 
 /// The name of the field that marks the samples.
 pub const VORTEX_SAMPLE_FIELD: &str = "vortex_sample";
@@ -194,6 +194,36 @@ impl VortexSampleSet {
         self.ids.clear();
         self.ids.extend(self.indices.iter().map(|&i| fluid.ids[i as usize]));
         self.seen_len = fluid.len();
+    }
+
+    /// Writes what a checkpoint needs beyond the `vortex_sample` field (which the fluid
+    /// carries): the generator's state, the target count and the replacement counter.
+    pub fn save_state(&self, out: &mut StateWriter) -> Result<(), SimError> {
+        let rng = serde_json::to_string(&self.rng).map_err(|e| SimError::Checkpoint {
+            section: "vortex samples",
+            reason: format!("the generator's state: {e}"),
+        })?;
+        out.str(&rng);
+        out.usize(self.target);
+        out.u64(self.replaced_total);
+        Ok(())
+    }
+
+    /// Reads what [`save_state`](Self::save_state) wrote, after [`draw`](Self::draw) and the
+    /// restore of the fluid's fields; the next [`sync`](Self::sync) rebuilds the index list
+    /// from the restored `vortex_sample` flags without drawing.
+    pub fn restore_state(&mut self, state: &mut StateReader<'_>) -> Result<(), SimError> {
+        let text = state.string()?;
+        self.rng = serde_json::from_str(&text).map_err(|e| SimError::Checkpoint {
+            section: "vortex samples",
+            reason: format!("the generator's state `{text}`: {e}"),
+        })?;
+        self.target = state.usize()?;
+        self.replaced_total = state.u64()?;
+        self.replaced_last = 0;
+        // Forces the next sync to rebuild the indices from the restored flags.
+        self.seen_len = usize::MAX;
+        Ok(())
     }
 
     /// The samples' particle indices (ascending) as of the last [`sync`](Self::sync) or

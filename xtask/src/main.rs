@@ -13,10 +13,20 @@
 //! - `cargo xtask scenes [--duration S] [--only NAME,...] [--pressure P]`: the first simulated
 //!   second of each of the paper's scenes at default size: build and run timings and where
 //!   the fluid is at the end; writes `target/scenes/report.md` and `report.csv`.
+//! - `cargo xtask fuzz [--inputs 100000] [--seed S] [--threads N]`: the scene loader and
+//!   builder's fuzzer (issue #13); writes `target/fuzz/report.md` and every defect's input to
+//!   `target/fuzz/defects/`, and fails on any defect.
+//! - `cargo xtask interop`: splashsurf reconstructs a surface from one `propeller` frame in
+//!   every export format; the meshes' counts must agree (`target/interop/report.md`).
+//! - `cargo xtask stability`: every pressure solver under every turbulence model, 2 s of
+//!   `dam-break` and of a reduced `propeller` (`target/stability/report.md`).
 
 mod bench;
+mod fuzz;
+mod interop;
 mod paper_ordering;
 mod scenes;
+mod stability;
 mod validate;
 
 use clap::{Parser, Subcommand};
@@ -37,6 +47,12 @@ enum Command {
     Validate(validate::ValidateArgs),
     /// Run the first simulated second of each of the paper's scenes and report where the fluid is.
     Scenes(scenes::ScenesArgs),
+    /// Fuzz the scene loader and builder: generated inputs, no panic, hang or bad error allowed.
+    Fuzz(fuzz::FuzzArgs),
+    /// Reconstruct surfaces from our BGEO, VTK and PLY frames with splashsurf and compare them.
+    Interop(interop::InteropArgs),
+    /// Every pressure solver under every turbulence model for 2 s of dam-break and a reduced propeller.
+    Stability(stability::StabilityArgs),
 }
 
 fn main() -> ExitCode {
@@ -46,6 +62,11 @@ fn main() -> ExitCode {
         Command::Bench(args) => bench::run(&args).map(|_| None),
         Command::Validate(args) => validate::run(&args).map(|ok| (!ok).then_some("a validation bound was missed")),
         Command::Scenes(args) => scenes::run(&args).map(|ok| (!ok).then_some("a scene failed (see the report)")),
+        Command::Fuzz(args) => fuzz::run(&args).map(|ok| (!ok).then_some("the fuzzer found defects (see the report)")),
+        Command::Interop(args) => interop::run(&args).map(|ok| (!ok).then_some("a format failed (see the report)")),
+        Command::Stability(args) => {
+            stability::run(&args).map(|ok| (!ok).then_some("a run failed a stability check (see the report)"))
+        }
     };
     match result {
         Ok(None) => ExitCode::SUCCESS,

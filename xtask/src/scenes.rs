@@ -290,7 +290,12 @@ fn run_one(args: &ScenesArgs, registry: &MethodRegistry, entry: &BuiltinScene, r
     let sim = &built.simulation;
     // The fluid at the end, for a viewer (ParaView, Houdini, Blender): where it is.
     let frame = args.out.join(format!("{name}-final.ply"));
-    write_atomic(&frame, &sph_scenes::output::FrameFormat::Ply.encode(&sim.fluid))
+    let particles = sph_scenes::output::particle_frame::ParticleFrame::of_fluid(
+        &sim.fluid,
+        sim.time(),
+        &sph_scenes::output::particle_frame::FieldSelection::All,
+    );
+    write_atomic(&frame, &sph_scenes::output::FrameFormat::Ply.encode(&particles))
         .map_err(|e| format!("write: {e}"))?;
     let ran = Ran {
         fluid_end: sim.fluid.len(),

@@ -132,14 +132,21 @@ impl MeshError {
 
 impl TriangleMesh {
     /// Reads a triangle mesh from the Wavefront OBJ file at `path` (see
-    /// [`TriangleMesh::from_obj_str`]); errors name the file as given.
+    /// [`TriangleMesh::from_obj_str`]); errors name the file as given. Only a regular file is
+    /// read: a directory, a device (`/dev/zero` would never end) or a pipe (which may never
+    /// deliver) is an [`MeshError::Io`] error.
     pub fn from_obj_file(path: impl AsRef<Path>) -> Result<Self, MeshError> {
         let path = path.as_ref();
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| MeshError::Io {
+        let io = |message: String| MeshError::Io {
             path: origin.clone(),
-            message: e.to_string(),
-        })?;
+            message,
+        };
+        let metadata = std::fs::metadata(path).map_err(|e| io(e.to_string()))?;
+        if !metadata.is_file() {
+            return Err(io("not a regular file".into()));
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| io(e.to_string()))?;
         Self::from_obj_str(&text, &origin)
     }
 

@@ -40,7 +40,10 @@ use crate::PRESSURE_FIELD;
 use crate::validate;
 use serde::{Deserialize, Serialize};
 use sph_core::pair_sums::measure_vorticity_and_pair_sums;
-use sph_core::{FieldId, Fluid, InitContext, PairSums, PressureSolver, Real, SimError, SolveReport, StepContext, Vec3};
+use sph_core::{
+    FieldId, Fluid, InitContext, PairSums, PressureSolver, Real, SimError, SolveReport, StateReader, StateWriter,
+    StepContext, Vec3,
+};
 
 /// The fluid field holding the density solve's unknown `kappa = rho0 p / rho^2` (m^2/s^2),
 /// the warm start of the next step.
@@ -294,6 +297,18 @@ impl PressureSolver for DfsphSolver {
         let report = density_solve::density_solve(ctx, &self.params, fields, &mut self.scratch, divergence_dt);
         self.divergence_ran = false;
         Ok(report)
+    }
+
+    /// The time step of the last divergence solve, which scales the next one's warm start
+    /// (the warm starts themselves are the `kappa` fields, which the fluid carries).
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), SimError> {
+        out.real(self.divergence_dt_s);
+        Ok(())
+    }
+
+    fn restore_state(&mut self, state: &mut StateReader<'_>) -> Result<(), SimError> {
+        self.divergence_dt_s = state.real()?;
+        Ok(())
     }
 }
 

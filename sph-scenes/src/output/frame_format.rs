@@ -1,23 +1,36 @@
 //! The particle frame formats `sph run --format` accepts.
 
+use super::particle_frame::ParticleFrame;
 use crate::error::SceneError;
-use sph_core::Fluid;
 
 /// A particle frame format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FrameFormat {
     /// Binary little-endian PLY (`frame_NNNNN.ply`, see [`super::ply`]).
     Ply,
+    /// VTK's XML unstructured grid for ParaView (`frame_NNNNN.vtu`, with a `.pvd` collection
+    /// of the frames' times; see [`super::vtk`]).
+    Vtk,
+    /// Legacy binary VTK (`frame_NNNNN.vtk`, see [`super::vtk`]).
+    VtkLegacy,
+    /// Houdini's classic binary geometry (`frame_NNNNN.bgeo`, see [`super::bgeo`]).
+    Bgeo,
+    /// The same, gzip-compressed (`frame_NNNNN.bgeo.gz`).
+    BgeoGz,
 }
 
 impl FrameFormat {
     /// Every format, in the order `--format` lists them.
-    pub const ALL: [FrameFormat; 1] = [FrameFormat::Ply];
+    pub const ALL: [FrameFormat; 5] = [Self::Ply, Self::Vtk, Self::VtkLegacy, Self::Bgeo, Self::BgeoGz];
 
     /// The name on the command line.
     pub fn name(self) -> &'static str {
         match self {
             Self::Ply => "ply",
+            Self::Vtk => "vtk",
+            Self::VtkLegacy => "vtk-legacy",
+            Self::Bgeo => "bgeo",
+            Self::BgeoGz => "bgeo.gz",
         }
     }
 
@@ -25,18 +38,26 @@ impl FrameFormat {
     pub fn extension(self) -> &'static str {
         match self {
             Self::Ply => "ply",
+            Self::Vtk => "vtu",
+            Self::VtkLegacy => "vtk",
+            Self::Bgeo => "bgeo",
+            Self::BgeoGz => "bgeo.gz",
         }
     }
 
-    /// The bytes of one frame of `fluid`.
-    pub fn encode(self, fluid: &Fluid) -> Vec<u8> {
+    /// The bytes of one frame.
+    pub fn encode(self, frame: &ParticleFrame) -> Vec<u8> {
         match self {
-            Self::Ply => super::ply::ply_bytes(fluid),
+            Self::Ply => super::ply::ply_bytes(frame),
+            Self::Vtk => super::vtk::vtu_bytes(frame),
+            Self::VtkLegacy => super::vtk::legacy_vtk_bytes(frame),
+            Self::Bgeo => super::bgeo::bgeo_bytes(frame),
+            Self::BgeoGz => super::bgeo::bgeo_gz_bytes(frame),
         }
     }
 
-    /// Parses a comma-separated list (`ply`, later `ply,vtk`); duplicates are dropped. An
-    /// unknown or empty name is an error naming `key`, the value and the allowed names.
+    /// Parses a comma-separated list (`ply`, `ply,vtk`); duplicates are dropped. An unknown
+    /// or empty name is an error naming `key`, the value and the allowed names.
     pub fn parse_list(key: &str, value: &str) -> Result<Vec<FrameFormat>, SceneError> {
         let allowed = || {
             let names: Vec<&str> = Self::ALL.iter().map(|f| f.name()).collect();
@@ -64,14 +85,14 @@ mod tests {
     fn parses_known_names_and_names_the_key_for_others() {
         assert_eq!(FrameFormat::parse_list("--format", "ply").unwrap(), [FrameFormat::Ply]);
         assert_eq!(
-            FrameFormat::parse_list("--format", "PLY, ply").unwrap(),
-            [FrameFormat::Ply]
+            FrameFormat::parse_list("--format", "PLY, ply,vtk,bgeo.gz").unwrap(),
+            [FrameFormat::Ply, FrameFormat::Vtk, FrameFormat::BgeoGz]
         );
         for bad in ["vtkx", "", "ply,"] {
             let e = FrameFormat::parse_list("--format", bad).unwrap_err();
             assert!(e.is_input_error());
             let text = e.to_string();
-            assert!(text.contains("--format") && text.contains("ply"), "{text}");
+            assert!(text.contains("--format") && text.contains("vtk-legacy"), "{text}");
         }
     }
 }

@@ -1,56 +1,104 @@
 //! `metrics.csv`: one row per step, the columns of `docs/architecture.md` section 8 (`StepMetrics::CSV_HEADER`).
-//! Rows go to `metrics.csv.partial`, which is renamed to `metrics.csv` when the run ends,
-//! whether it finished or stopped on an error, so the file is never seen half-written.
+//!
+//! Rows are kept in memory and appended to the file whole, in one write of whole lines, when
+//! about 64 KiB have gathered, after every frame, before every checkpoint and at the end, so
+//! that the file holds only whole rows at any moment, also after the process is killed
+//! (`kill -9`); what it holds then is the run up to its last flush. A resumed run keeps the rows up to its checkpoint's
+//! step (rewritten atomically) and appends after them.
 
 use crate::error::SceneError;
-use crate::output::partial_path;
+use crate::output::write_atomic;
 use sph_core::StepMetrics;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
+
+/// Rows gathered before they are appended to the file.
+const FLUSH_BYTES: usize = 64 * 1024;
 
 /// A streaming writer of `metrics.csv`.
 #[derive(Debug)]
 pub struct MetricsCsvWriter {
     path: PathBuf,
-    out: BufWriter<std::fs::File>,
+    file: std::fs::File,
+    pending: Vec<u8>,
 }
 
 impl MetricsCsvWriter {
-    /// Creates the partial file and writes the header.
+    /// Creates (or empties) the file and writes the header.
     pub fn create(path: &Path) -> Result<Self, SceneError> {
-        let tmp = partial_path(path);
-        let file = std::fs::File::create(&tmp).map_err(|source| SceneError::Write {
-            path: tmp.clone(),
-            source,
-        })?;
-        let mut w = Self {
-            path: path.to_path_buf(),
-            out: BufWriter::new(file),
-        };
-        w.line(StepMetrics::CSV_HEADER)?;
-        Ok(w)
+        write_atomic(path, format!("{}\n", StepMetrics::CSV_HEADER).as_bytes())?;
+        Self::append_to(path)
     }
 
-    fn line(&mut self, s: &str) -> Result<(), SceneError> {
-        writeln!(self.out, "{s}").map_err(|source| SceneError::Write {
-            path: self.path.clone(),
+    /// Continues the file of a run resumed after `step`: keeps the header and the whole rows
+    /// of steps up to `step` (a run killed after its checkpoint wrote more), rewritten
+    /// atomically, and appends after them. A file without the current header is refused.
+    pub fn resume(path: &Path, step: u64) -> Result<Self, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+            path: path.to_path_buf(),
             source,
+        })?;
+        let mut lines = text.split_inclusive('\n');
+        if lines.next().map(str::trim_end) != Some(StepMetrics::CSV_HEADER) {
+            return Err(SceneError::Checkpoint {
+                path: path.to_path_buf(),
+                reason: "the run's metrics.csv does not start with the metrics header".into(),
+            });
+        }
+        let mut kept = format!("{}\n", StepMetrics::CSV_HEADER);
+        for line in lines {
+            let whole = line.ends_with('\n');
+            let row_step = line.split(',').next().and_then(|s| s.parse::<u64>().ok());
+            match row_step {
+                Some(s) if whole && s <= step => kept.push_str(line),
+                _ => break,
+            }
+        }
+        write_atomic(path, kept.as_bytes())?;
+        Self::append_to(path)
+    }
+
+    fn append_to(path: &Path) -> Result<Self, SceneError> {
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(|source| SceneError::Write {
+                path: path.to_path_buf(),
+                source,
+            })?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            file,
+            pending: Vec::with_capacity(FLUSH_BYTES + 1024),
         })
     }
 
-    /// Appends one row.
+    /// Appends one row (to the file once enough have gathered).
     pub fn push(&mut self, m: &StepMetrics) -> Result<(), SceneError> {
-        self.line(&m.csv_row())
+        self.pending.extend_from_slice(m.csv_row().as_bytes());
+        self.pending.push(b'\n');
+        if self.pending.len() >= FLUSH_BYTES {
+            self.flush()?;
+        }
+        Ok(())
     }
 
-    /// Flushes and renames the file into place.
-    pub fn finish(mut self) -> Result<(), SceneError> {
-        let io = |path: &Path, source| SceneError::Write {
-            path: path.to_path_buf(),
+    /// Appends the gathered rows to the file in one write.
+    pub fn flush(&mut self) -> Result<(), SceneError> {
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        self.file.write_all(&self.pending).map_err(|source| SceneError::Write {
+            path: self.path.clone(),
             source,
-        };
-        self.out.flush().map_err(|e| io(&self.path, e))?;
-        std::fs::rename(partial_path(&self.path), &self.path).map_err(|e| io(&self.path, e))
+        })?;
+        self.pending.clear();
+        Ok(())
+    }
+
+    /// Appends what is left.
+    pub fn finish(mut self) -> Result<(), SceneError> {
+        self.flush()
     }
 }
 
@@ -180,6 +228,37 @@ mod tests {
         assert!(read_metrics_csv(&path).is_err());
         std::fs::write(&path, format!("{}\n0,0,0\n", StepMetrics::CSV_HEADER)).unwrap();
         assert!(read_metrics_csv(&path).is_err());
+        std::fs::remove_file(&path).unwrap();
+    }
+
+    #[test]
+    fn a_resumed_file_keeps_whole_rows_up_to_the_step_and_appends() {
+        let path = scratch("resume");
+        let row = |step| StepMetrics {
+            step,
+            ..StepMetrics::default()
+        };
+        let mut w = MetricsCsvWriter::create(&path).unwrap();
+        for s in 0..5 {
+            w.push(&row(s)).unwrap();
+        }
+        w.finish().unwrap();
+        // A killed run may leave rows past its checkpoint, and (were a write cut) a partial one.
+        let mut f = std::fs::OpenOptions::new().append(true).open(&path).unwrap();
+        f.write_all(b"5,0.1").unwrap();
+        drop(f);
+        let mut w = MetricsCsvWriter::resume(&path, 2).unwrap();
+        w.push(&row(3)).unwrap();
+        w.finish().unwrap();
+        let steps: Vec<u64> = read_metrics_csv(&path).unwrap().iter().map(|m| m.step).collect();
+        assert_eq!(steps, [0, 1, 2, 3]);
+        std::fs::write(&path, "step,time\n").unwrap();
+        assert!(
+            MetricsCsvWriter::resume(&path, 2)
+                .unwrap_err()
+                .to_string()
+                .contains("metrics header")
+        );
         std::fs::remove_file(&path).unwrap();
     }
 }

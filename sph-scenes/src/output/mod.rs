@@ -1,8 +1,11 @@
 //! Output files: written whole or not at all (write to a temporary name, then rename).
 
+pub mod bgeo;
 pub mod frame_format;
 pub mod metrics_csv;
+pub mod particle_frame;
 pub mod ply;
+pub mod vtk;
 
 pub use frame_format::FrameFormat;
 

@@ -57,8 +57,19 @@ fn block_lattice(b: &FluidBlock, particle_radius_m: Real) -> (Real, [usize; 3]) 
     let count = |k: usize| {
         let l = (b.max[k] - b.min[k]) / spacing;
         let n = match b.sampling {
-            BlockSampling::DiameterLattice => l.round() - less,
-            BlockSampling::VolumeMatched => (l + 0.1).floor(),
+            BlockSampling::DiameterLattice => (l.round() - less) as f64,
+            BlockSampling::VolumeMatched => (l + 0.1).floor() as f64,
+        };
+        // In f64 when the f32 quotient overflows (a block spanning most of f32's range), so
+        // that such a block counts as huge (the count saturates), not as empty.
+        let n = if l.is_finite() {
+            n
+        } else {
+            let l = (b.max[k] as f64 - b.min[k] as f64) / spacing as f64;
+            match b.sampling {
+                BlockSampling::DiameterLattice => l.round() - less as f64,
+                BlockSampling::VolumeMatched => (l + 0.1).floor(),
+            }
         };
         if n.is_finite() && n > 0.0 { n as usize } else { 0 }
     };

@@ -4,9 +4,15 @@
 //! A scene written by `sph scenes --dump NAME` (or the `scene.json` of a run) is a complete
 //! scene with every default filled in, and runs again as it is.
 
+mod budget;
 mod lattice;
+mod representable;
+mod tagged;
 
+pub use budget::{BudgetPart, DEFAULT_MAX_PARTICLES, ParticleEstimate, shape_boundary_particles};
 pub use lattice::{VOLUME_MATCHED_DENSITY_FRACTION, block_particle_count, block_positions, volume_matched_spacing};
+pub use representable::radius_range_m;
+pub(crate) use tagged::{UniqueValue, split_inner_key};
 
 use crate::error::{SceneError, parse_error};
 use serde::{Deserialize, Serialize};
@@ -219,10 +225,6 @@ fn default_layers() -> usize {
     1
 }
 
-fn default_true() -> bool {
-    true
-}
-
 /// A face of an axis-aligned box, named by its axis and side.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -267,9 +269,11 @@ impl BoxFace {
     }
 }
 
-/// A solid's shape, sampled with Akinci boundary particles at spacing d.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+/// A solid's shape, sampled with Akinci boundary particles at spacing d. Read as
+/// `{"type": "sphere", ...its keys}` (unknown keys refused; errors name the key inside, see
+/// the `tagged` module).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
 pub enum Shape {
     /// The walls of a container whose inner faces are the box (fluid inside).
     BoxContainer {
@@ -278,18 +282,18 @@ pub enum Shape {
         /// Inner upper corner (m).
         max: [Real; 3],
         /// Leave out the top face (five walls); the same as naming `y_max` in `open_faces`.
-        #[serde(default)]
+        /// Default false.
         open_top: bool,
         /// Faces left out, for example `["x_min", "x_max"]` for a channel open at both ends
         /// (fluid leaves through them into an outflow box or out of the domain); the other
         /// walls end at their planes. Default none.
-        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        #[serde(skip_serializing_if = "Vec::is_empty")]
         open_faces: Vec<BoxFace>,
         /// Faces whose walls are free-slip: they push (pressure) but exert no friction (no
         /// boundary viscosity). Default none. For example `["z_min", "z_max"]` makes a thin
         /// tank's side walls stand in for the planes of symmetry of a 2D experiment. Particles
         /// on an edge with a wall that has friction keep it.
-        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        #[serde(skip_serializing_if = "Vec::is_empty")]
         free_slip_faces: Vec<BoxFace>,
     },
     /// A solid box (fluid outside).
@@ -316,8 +320,7 @@ pub enum Shape {
         radius_m: Real,
         /// Length along the axis (m).
         length_m: Real,
-        /// Whether the end discs are sampled.
-        #[serde(default = "default_true")]
+        /// Whether the end discs are sampled. Default true.
         caps: bool,
     },
     /// A triangle mesh from a Wavefront OBJ file (triangles only), its surface sampled into
@@ -328,28 +331,23 @@ pub enum Shape {
     Mesh {
         /// The OBJ file.
         path: String,
-        /// Where the mesh stands.
-        #[serde(default)]
+        /// Where the mesh stands. Default [`Placement::default`].
         placement: Placement,
     },
     /// A procedural propeller (`sph_boundary::propeller_mesh`) about its local +y axis
     /// through the origin, placed by `placement`.
     Propeller {
-        /// Hub, blades and pitch.
-        #[serde(default)]
+        /// Hub, blades and pitch. Default `PropellerParams::default()`.
         geometry: sph_boundary::PropellerParams,
-        /// Where it stands.
-        #[serde(default)]
+        /// Where it stands. Default [`Placement::default`].
         placement: Placement,
     },
     /// A procedural boat hull (`sph_boundary::hull_mesh`) along its local +x axis (bow
     /// forward), keel at y = 0, placed by `placement`.
     Boat {
-        /// Length, beam, depth and bow.
-        #[serde(default)]
+        /// Length, beam, depth and bow. Default `HullParams::default()`.
         geometry: sph_boundary::HullParams,
-        /// Where it stands.
-        #[serde(default)]
+        /// Where it stands. Default [`Placement::default`].
         placement: Placement,
     },
 }
@@ -424,9 +422,10 @@ impl Default for Rotation {
     }
 }
 
-/// A solid's motion: kinematic, prescribed for all time.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+/// A solid's motion: kinematic, prescribed for all time. Read as `{"type": "rotating",
+/// ...its keys}` (unknown keys refused; errors name the key inside).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
 pub enum Motion {
     /// Does not move.
     #[default]
@@ -460,7 +459,7 @@ pub enum Motion {
 
 /// A method and its parameters: `{"type": NAME, ...parameters}`. The parameters are checked
 /// by the method's own parameter type when the registry builds it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MethodSpec {
     /// The registry name.
     #[serde(rename = "type")]
@@ -538,6 +537,23 @@ impl Scene {
         Ok(scene)
     }
 
+    /// Reads a scene file's text as a JSON document (to apply `--set` overrides before
+    /// [`Scene::from_value`]), refusing a key written twice in one object as
+    /// [`Scene::from_json`] does: a `serde_json::Value` keeps only the last of the two, so the
+    /// first would be dropped without a word. The error names the object holding the key.
+    pub fn document_from_json(text: &str, origin: &str) -> Result<serde_json::Value, SceneError> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let read: UniqueValue = serde_path_to_error::deserialize(de).map_err(|e| parse_error(origin, e))?;
+        match read.duplicate {
+            None => Ok(read.value),
+            Some((path, key)) => Err(SceneError::Parse {
+                origin: origin.to_owned(),
+                key: if path.is_empty() { ".".to_owned() } else { path },
+                message: format!("duplicate field `{key}`"),
+            }),
+        }
+    }
+
     /// Parses a scene from a JSON value.
     pub fn from_value(value: serde_json::Value, origin: &str) -> Result<Self, SceneError> {
         serde_path_to_error::deserialize(value).map_err(|e| parse_error(origin, e))
@@ -567,8 +583,11 @@ impl Scene {
             self.rest_density_kg_m3,
             "a positive density in kg/m^3",
         )?;
+        representable::check_radius(self.particle_radius_m)?;
+        representable::check_rest_density(self.rest_density_kg_m3, self.particle_radius_m)?;
         positive("duration_s", self.duration_s, "a positive duration in seconds")?;
         finite3("gravity_m_s2", &self.gravity_m_s2)?;
+        representable::check_squared_norm("gravity_m_s2", &self.gravity_m_s2, "an acceleration in m/s^2")?;
         valid_box("domain", &self.domain.min, &self.domain.max)?;
         if !self.floor_height_m.is_finite() {
             return Err(SceneError::invalid(
@@ -618,6 +637,7 @@ impl Scene {
             ));
         }
         let mut boundary_estimate = 0.0f64;
+        let mut largest_solid: Option<(usize, f64)> = None;
         let spacing = 2.0 * self.particle_radius_m as f64;
         for (i, s) in self.solids.iter().enumerate() {
             let path = format!("solids[{i}]");
@@ -654,15 +674,20 @@ impl Scene {
                     Some(_) => {}
                 }
             }
-            boundary_estimate += s.shape.surface_area_m2() * s.layers as f64 / (spacing * spacing);
+            let n = s.shape.surface_area_m2() * s.layers as f64 / (spacing * spacing);
+            boundary_estimate += n;
+            if largest_solid.is_none_or(|(_, m)| n > m) {
+                largest_solid = Some((i, n));
+            }
         }
         if boundary_estimate > MAX_BOUNDARY_PARTICLES as f64 {
+            let (i, n) = largest_solid.unwrap_or((0, boundary_estimate));
             return Err(SceneError::invalid(
                 "particle_radius_m",
                 self.particle_radius_m,
                 format!(
                     "a radius giving at most {MAX_BOUNDARY_PARTICLES} boundary particles (the solids' surfaces \
-                     would take about {boundary_estimate:.3e})"
+                     would take about {boundary_estimate:.3e}, `solids[{i}].shape` about {n:.3e})"
                 ),
             ));
         }
@@ -680,10 +705,14 @@ impl Scene {
                 "a non-negative viscosity in m^2/s",
             ));
         }
+        let r = self.particle_radius_m;
+        representable::check_viscosity("viscosity.kinematic_m2_s", self.viscosity.kinematic_m2_s, r)?;
+        representable::check_viscosity("viscosity.boundary_m2_s", self.viscosity.boundary_m2_s, r)?;
         for (i, b) in self.outflow.iter().enumerate() {
             valid_box(&format!("outflow[{i}]"), &b.min, &b.max)?;
         }
         for (i, e) in self.emitters.iter().enumerate() {
+            finite3(&format!("emitters[{i}].center_m"), &e.center_m)?;
             e.emitter().validate(&format!("emitters[{i}]"))?;
         }
         for (name, preset) in &self.turbulence_presets {
@@ -696,7 +725,64 @@ impl Scene {
             }
         }
         self.time_step_config().validate("time_step")?;
+        representable::check_min_time_step(self.time_step.min_s)?;
+        self.validate_speeds()
+    }
+
+    /// The fastest speed the scene can resolve (m/s): one kernel support (`h = 4 r`) per
+    /// smallest time step `time_step.min_s`. The CFL step never goes below `min_s`, so
+    /// anything faster moves farther than a whole support in one step: the fluid cannot see a
+    /// solid that fast (it passes through), and a particle that fast skips its neighbours.
+    pub fn resolvable_speed_m_s(&self) -> f64 {
+        4.0 * self.particle_radius_m as f64 / self.time_step.min_s as f64
+    }
+
+    /// Checks that the initial fluid, the emitters and the solids' linear velocities are at
+    /// most [`Scene::resolvable_speed_m_s`] (the builder checks the solids' rotations, which
+    /// need the sampled particles).
+    fn validate_speeds(&self) -> Result<(), SceneError> {
+        let limit = self.resolvable_speed_m_s();
+        let check = |key: String, shown: String, speed: f64| {
+            if speed <= limit {
+                Ok(())
+            } else {
+                Err(SceneError::invalid(
+                    key,
+                    format!("{shown} ({speed:.3e} m/s)"),
+                    self.speed_allowed(),
+                ))
+            }
+        };
+        let norm = |v: &[Real; 3]| v.iter().map(|&c| (c as f64) * (c as f64)).sum::<f64>().sqrt();
+        for (i, b) in self.fluid_blocks.iter().enumerate() {
+            let v = &b.velocity_m_s;
+            check(format!("fluid_blocks[{i}].velocity_m_s"), format!("{v:?}"), norm(v))?;
+        }
+        for (i, e) in self.emitters.iter().enumerate() {
+            check(
+                format!("emitters[{i}].speed_m_s"),
+                e.speed_m_s.to_string(),
+                e.speed_m_s as f64,
+            )?;
+        }
+        for (i, s) in self.solids.iter().enumerate() {
+            if let Motion::Translating { velocity_m_s: v } | Motion::RotatingTranslating { velocity_m_s: v, .. } =
+                &s.motion
+            {
+                check(format!("solids[{i}].motion.velocity_m_s"), format!("{v:?}"), norm(v))?;
+            }
+        }
         Ok(())
+    }
+
+    /// What a speed above [`Scene::resolvable_speed_m_s`] is told is allowed.
+    pub fn speed_allowed(&self) -> String {
+        format!(
+            "a speed of at most {:.3e} m/s, one kernel support (4 particle_radius_m) per smallest time step \
+             time_step.min_s ({} s); anything faster passes through the fluid unseen (lower time_step.min_s to allow more)",
+            self.resolvable_speed_m_s(),
+            self.time_step.min_s
+        )
     }
 
     /// The turbulence method to run for a model chosen by name: the scene's own when it

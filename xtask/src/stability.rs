@@ -1,0 +1,308 @@
+//! `cargo xtask stability`: every pressure solver under every turbulence model for 2
+//! simulated seconds of `dam-break` (through the impact on the far wall and the run-up) and
+//! of `propeller` at about 10 000 fluid particles. Per run: whether it finished without a
+//! `SimError` (a non-finite or runaway state, a particle beyond every extent), the most
+//! fluid particles found through a wall (outside a container's closed faces by more than a
+//! particle radius, or inside a solid, checked every 10 steps), and the largest total energy
+//! over its initial value where nothing drives the flow (`dam-break`). Writes
+//! `target/stability/report.md` and `report.csv`; exits non-zero when a run fails a check.
+//! Resumable: a run whose row is in `report.csv` is not run again.
+
+use sph_core::{Real, Simulation, Vec3};
+use sph_scenes::builtin::builtin;
+use sph_scenes::output::write_atomic;
+use sph_scenes::runner::{RunOptions, run_scene};
+use sph_scenes::scene::{BoxFace, MethodSpec, Scene, Shape};
+use sph_scenes::solid_interiors::SolidInteriors;
+use sph_scenes::{MethodRegistry, SceneError, build_scene};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Options of `cargo xtask stability`.
+#[derive(Debug, clap::Args)]
+pub struct StabilityArgs {
+    /// Simulated seconds per run.
+    #[arg(long, default_value_t = 2.0)]
+    duration: f64,
+    /// Simulated seconds of the runs with `full_biot_savart`, whose sum is quadratic in the
+    /// particle count: with WCSPH (about 30 000 steps per simulated second on `dam-break`)
+    /// its 2 s would take about ten hours on two cores.
+    #[arg(long, default_value_t = 0.25)]
+    full_biot_savart_duration: f64,
+    /// Fluid particles of the reduced `propeller`.
+    #[arg(long, default_value_t = 10_000)]
+    propeller_particles: usize,
+    /// Scenes (comma-separated, from `dam-break` and `propeller`).
+    #[arg(long, default_value = "dam-break,propeller", value_delimiter = ',')]
+    scenes: Vec<String>,
+    /// Pressure solvers (comma-separated).
+    #[arg(long, default_value = "dfsph,iisph,wcsph", value_delimiter = ',')]
+    pressure: Vec<String>,
+    /// Turbulence models (comma-separated; default every registered one).
+    #[arg(long, value_delimiter = ',')]
+    turbulence: Vec<String>,
+    /// Worker threads.
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+    /// Output folder.
+    #[arg(long, default_value = "target/stability")]
+    out: PathBuf,
+}
+
+/// How often fluid is looked for behind walls (steps).
+const WALL_CHECK_EVERY: u64 = 10;
+
+const CSV_HEADER: &str = "scene,pressure,turbulence,fluid_particles,steps,simulated_s,wall_s,error,through_walls_max,max_energy_over_initial,energy_checked,result";
+
+/// One run's measurements.
+struct Row {
+    scene: String,
+    pressure: String,
+    turbulence: String,
+    fluid: usize,
+    steps: u64,
+    simulated_s: f64,
+    wall_s: f64,
+    error: String,
+    through_walls: usize,
+    energy_ratio: f64,
+    energy_checked: bool,
+}
+
+impl Row {
+    fn passed(&self) -> bool {
+        self.error.is_empty() && self.through_walls == 0 && (!self.energy_checked || self.energy_ratio <= 1.0)
+    }
+
+    fn csv(&self) -> String {
+        format!(
+            "{},{},{},{},{},{:.4},{:.1},{},{},{:.6},{},{}",
+            self.scene,
+            self.pressure,
+            self.turbulence,
+            self.fluid,
+            self.steps,
+            self.simulated_s,
+            self.wall_s,
+            self.error.replace([',', '\n'], ";"),
+            self.through_walls,
+            self.energy_ratio,
+            self.energy_checked,
+            if self.passed() { "pass" } else { "FAIL" }
+        )
+    }
+}
+
+/// A box container's inner corners (m) and `open[axis][side]`.
+type ContainerBox = ([Real; 3], [Real; 3], [[bool; 2]; 3]);
+
+/// The closed faces of the scene's box containers: fluid farther than a particle radius
+/// beyond one went through it.
+struct Walls {
+    boxes: Vec<ContainerBox>,
+    tolerance: Real,
+}
+
+impl Walls {
+    fn new(scene: &Scene) -> Self {
+        let boxes = scene
+            .solids
+            .iter()
+            .filter_map(|s| match &s.shape {
+                Shape::BoxContainer {
+                    min,
+                    max,
+                    open_top,
+                    open_faces,
+                    ..
+                } => Some((*min, *max, BoxFace::open_mask(*open_top, open_faces))),
+                _ => None,
+            })
+            .collect();
+        Self {
+            boxes,
+            tolerance: scene.particle_radius_m,
+        }
+    }
+
+    fn through(&self, sim: &Simulation) -> usize {
+        let t = self.tolerance;
+        let outside = |p: &Vec3| {
+            self.boxes.iter().any(|(min, max, open)| {
+                (0..3).any(|k| (!open[k][0] && p[k] < min[k] - t) || (!open[k][1] && p[k] > max[k] + t))
+            })
+        };
+        sim.fluid.positions.iter().filter(|p| outside(p)).count()
+    }
+}
+
+/// The simulated duration of a run with `model`.
+fn duration_for(args: &StabilityArgs, model: &str) -> f64 {
+    if model == "full_biot_savart" {
+        args.full_biot_savart_duration.min(args.duration)
+    } else {
+        args.duration
+    }
+}
+
+fn scene_for(name: &str, args: &StabilityArgs, pressure: &str, model: &str) -> Result<Scene, SceneError> {
+    let entry = builtin(name).ok_or_else(|| SceneError::invalid("--scenes", name, "dam-break or propeller"))?;
+    let mut scene = match name {
+        "propeller" => entry.scene_with_fluid_particles(args.propeller_particles, "--propeller-particles")?,
+        "dam-break" => entry.scene(),
+        _ => return Err(SceneError::invalid("--scenes", name, "dam-break or propeller")),
+    };
+    scene.pressure = MethodSpec::named(pressure);
+    // The figure's parameters where the scene has presets for the model.
+    scene.turbulence = scene.turbulence_for(model);
+    scene.duration_s = duration_for(args, model) as Real;
+    Ok(scene)
+}
+
+fn run_one(registry: &MethodRegistry, args: &StabilityArgs, name: &str, pressure: &str, model: &str) -> Row {
+    let mut row = Row {
+        scene: name.into(),
+        pressure: pressure.into(),
+        turbulence: model.into(),
+        fluid: 0,
+        steps: 0,
+        simulated_s: 0.0,
+        wall_s: 0.0,
+        error: String::new(),
+        through_walls: 0,
+        energy_ratio: 0.0,
+        energy_checked: name == "dam-break",
+    };
+    let built = scene_for(name, args, pressure, model).and_then(|s| {
+        let walls = Walls::new(&s);
+        let interiors = SolidInteriors::new(&s)?;
+        Ok((build_scene(&s, registry)?, walls, interiors))
+    });
+    let (mut built, walls, interiors) = match built {
+        Ok(b) => b,
+        Err(e) => {
+            row.error = format!("build: {e}");
+            return row;
+        }
+    };
+    row.fluid = built.simulation.fluid.len();
+    let e0 = built.simulation.measure(0.0, 0.0).total_energy;
+    let mut e_max = e0;
+    let mut through = 0usize;
+    let opts = RunOptions {
+        keep_metrics: false,
+        ..RunOptions::in_memory(duration_for(args, model), None)
+    };
+    let started = Instant::now();
+    let result = run_scene(&mut built, &opts, |sim, m| {
+        e_max = e_max.max(m.total_energy);
+        if sim.steps_done() % WALL_CHECK_EVERY == 0 {
+            through = through.max(walls.through(sim) + interiors.total_fluid_inside(sim));
+        }
+    });
+    row.wall_s = started.elapsed().as_secs_f64();
+    row.steps = built.simulation.steps_done();
+    row.simulated_s = built.simulation.time();
+    row.through_walls = through.max(walls.through(&built.simulation));
+    row.energy_ratio = e_max / e0;
+    if let Err(e) = result {
+        row.error = e.to_string();
+    }
+    row
+}
+
+/// Runs the table; `Ok(false)` when a run failed a check.
+pub fn run(args: &StabilityArgs) -> Result<bool, SceneError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads)
+        .build()
+        .map_err(|e| SceneError::invalid("--threads", args.threads, e.to_string()))?;
+    pool.install(|| run_table(args))
+}
+
+fn run_table(args: &StabilityArgs) -> Result<bool, SceneError> {
+    let registry = MethodRegistry::with_builtins();
+    let models = if args.turbulence.is_empty() {
+        registry.turbulence_names()
+    } else {
+        args.turbulence.clone()
+    };
+    std::fs::create_dir_all(&args.out).map_err(|source| SceneError::Write {
+        path: args.out.clone(),
+        source,
+    })?;
+    let csv_path = args.out.join("report.csv");
+    // Rows of an earlier, interrupted run of the table are kept.
+    let mut lines: Vec<String> = std::fs::read_to_string(&csv_path)
+        .ok()
+        .filter(|t| t.lines().next() == Some(CSV_HEADER))
+        .map(|t| t.lines().skip(1).map(str::to_owned).collect())
+        .unwrap_or_default();
+    let total = args.scenes.len() * args.pressure.len() * models.len();
+    let started = Instant::now();
+    let mut done = 0usize;
+    for name in &args.scenes {
+        for pressure in &args.pressure {
+            for model in &models {
+                done += 1;
+                let key = format!("{name},{pressure},{model},");
+                if lines.iter().any(|l| l.starts_with(&key)) {
+                    eprintln!("xtask stability: [{done}/{total}] {name} {pressure} {model}: in the report already");
+                    continue;
+                }
+                eprintln!("xtask stability: [{done}/{total}] {name} {pressure} {model} ...");
+                let row = run_one(&registry, args, name, pressure, model);
+                eprintln!(
+                    "xtask stability: [{done}/{total}] {name} {pressure} {model}: {} ({} steps, {:.0} s wall, through walls {}, E_max/E0 {:.6}{}); {:.0} s so far",
+                    if row.passed() { "pass" } else { "FAIL" },
+                    row.steps,
+                    row.wall_s,
+                    row.through_walls,
+                    row.energy_ratio,
+                    if row.error.is_empty() {
+                        String::new()
+                    } else {
+                        format!(", error: {}", row.error)
+                    },
+                    started.elapsed().as_secs_f64()
+                );
+                lines.push(row.csv());
+                let text = format!("{CSV_HEADER}\n{}\n", lines.join("\n"));
+                write_atomic(&csv_path, text.as_bytes())?;
+            }
+        }
+    }
+    let mut md = String::from(
+        "# Stability: every pressure solver under every turbulence model\n\n\
+         2 simulated seconds of `dam-break` and of `propeller` at reduced size (0.25 s with `full_biot_savart`, \
+         whose sum is quadratic); `through walls` is the most \
+         fluid particles found beyond a container's closed face (by more than a particle radius) or inside a \
+         solid, checked every 10 steps; `E_max / E_0` the largest total energy over the initial one (checked \
+         on `dam-break`, where nothing drives the flow).\n\n\
+         | scene | pressure | turbulence | fluid particles | simulated (s) | steps | wall (s) | through walls | E_max / E_0 | result |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut all_passed = true;
+    for l in &lines {
+        let f: Vec<&str> = l.split(',').collect();
+        if f.len() != 12 {
+            continue;
+        }
+        all_passed &= f[11] == "pass";
+        let result = if f[7].is_empty() {
+            f[11].to_owned()
+        } else {
+            format!("{} ({})", f[11], f[7])
+        };
+        md.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {result} |\n",
+            f[0], f[1], f[2], f[3], f[5], f[4], f[6], f[8], f[9]
+        ));
+    }
+    write_atomic(&args.out.join("report.md"), md.as_bytes())?;
+    eprintln!(
+        "xtask stability: report written to {}",
+        args.out.join("report.md").display()
+    );
+    Ok(all_passed)
+}
