@@ -161,8 +161,10 @@ impl UniformGrid {
             return;
         }
         let range = |k: usize| {
-            let lo = (c[k] - 1).max(0);
-            let hi = (c[k] + 1).min(self.dims[k] as i64 - 1);
+            // Saturating: a point far outside the grid (raw coordinates near i64's limits)
+            // has no candidates rather than an overflow.
+            let lo = c[k].saturating_sub(1).max(0);
+            let hi = c[k].saturating_add(1).min(self.dims[k] as i64 - 1);
             lo..=hi
         };
         for z in range(2) {
@@ -268,6 +270,20 @@ pub fn morton_code(c: [i64; 3]) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn points_far_outside_the_grid_have_no_candidates_and_no_overflow() {
+        let mut grid = UniformGrid::default();
+        grid.build(&[Vec3::zeros(), Vec3::new(0.1, 0.1, 0.1)], 0.05);
+        let far = grid.raw_coords(&Vec3::new(Real::NEG_INFINITY, 0.0, Real::MAX));
+        let mut seen = 0;
+        grid.for_each_candidate(far, |_| seen += 1);
+        grid.for_each_candidate([i64::MIN, i64::MAX, 0], |_| seen += 1);
+        assert_eq!(seen, 0);
+        let mut near = 0;
+        grid.for_each_candidate(grid.raw_coords(&Vec3::zeros()), |_| near += 1);
+        assert!(near >= 1);
+    }
 
     #[test]
     fn morton_interleaves_bits() {
