@@ -8,7 +8,7 @@
 
 use rayon::prelude::*;
 use sph_scenes::MethodRegistry;
-use sph_scenes::scene_fuzz::{FuzzConfig, FuzzHarness, FuzzInputs, OutcomeKind, SeedCorpus, Verdict, fuzz_one};
+use sph_scenes::scene_fuzz::{FuzzConfig, FuzzHarness, FuzzInputs, OutcomeKind, SeedCorpus, Verdict};
 use std::collections::BTreeMap;
 use std::time::Instant;
 
@@ -88,7 +88,23 @@ fn outcome_of(patch: impl Fn(&mut serde_json::Value)) -> sph_scenes::scene_fuzz:
     let mut v = serde_json::to_value(sph_scenes::builtin_scene("hydrostatic").unwrap()).unwrap();
     v["particle_radius_m"] = serde_json::json!(0.02);
     patch(&mut v);
-    fuzz_one(v.to_string().as_bytes())
+    regression_harness().run(v.to_string().as_bytes())
+}
+
+/// The harness of the regression inputs: the default configuration but a time limit of a
+/// minute. These tests check what an input's verdict is; they run beside
+/// `generated_inputs_are_never_defects`, whose rayon jobs can hold the shared thread pool for
+/// seconds, so the one-second limit (which that test applies, re-timing an input over it
+/// alone) would make their verdicts depend on the load.
+fn regression_harness() -> &'static FuzzHarness {
+    static HARNESS: std::sync::OnceLock<FuzzHarness> = std::sync::OnceLock::new();
+    HARNESS.get_or_init(|| {
+        let config = FuzzConfig {
+            time_limit: std::time::Duration::from_secs(60),
+            ..FuzzConfig::default()
+        };
+        FuzzHarness::new(MethodRegistry::with_builtins(), config)
+    })
 }
 
 /// Asserts that `outcome` is a good rejection whose message names `key` (and holds `also`).
@@ -110,10 +126,10 @@ fn assert_rejected(outcome: &sph_scenes::scene_fuzz::FuzzOutcome, key: &str, als
 fn a_syntax_error_inside_an_object_names_the_object() {
     let text = sph_scenes::builtin_scene("hydrostatic").unwrap().to_json();
     let cut = &text[..text.find("\"open_top").unwrap() + 7];
-    let outcome = fuzz_one(cut.as_bytes());
+    let outcome = regression_harness().run(cut.as_bytes());
     assert_rejected(&outcome, "solids[0].shape", &["EOF", "line"]);
     let hex = text.replacen("\"floor_height_m\": 0.0", "\"floor_height_m\": 0x10", 1);
-    let outcome = fuzz_one(hex.as_bytes());
+    let outcome = regression_harness().run(hex.as_bytes());
     assert_rejected(&outcome, ".", &["line"]);
 }
 
@@ -132,7 +148,7 @@ fn an_empty_or_dotted_key_is_shown_quoted() {
         1,
     );
     assert_rejected(
-        &fuzz_one(twice.as_bytes()),
+        &regression_harness().run(twice.as_bytes()),
         "solids[0].shape.rotation",
         &["duplicate field `x y`"],
     );
@@ -253,7 +269,7 @@ fn errors_inside_shapes_motions_and_methods_name_the_key() {
     let text = sph_scenes::builtin_scene("hydrostatic").unwrap().to_json();
     let twice = text.replacen("\"open_top\": true", "\"open_top\": true, \"open_top\": false", 1);
     assert_rejected(
-        &fuzz_one(twice.as_bytes()),
+        &regression_harness().run(twice.as_bytes()),
         "solids[0].shape",
         &["duplicate field `open_top`"],
     );
