@@ -635,7 +635,7 @@ impl Simulation {
         }
         // Checked before the leavers are removed: a non-finite position fails the domain test
         // too, and a diverging particle must stop the run, not vanish from it.
-        self.check_state()?;
+        self.check_state(boundary_speed)?;
         self.remove_leavers();
         // Emitted after the removals (a new layer is never removed the step it appears) and
         // before the rebuild, so that it enters this step's neighbour lists and densities.
@@ -711,11 +711,12 @@ impl Simulation {
     /// a particle beyond the resolvable extent stops the run with an error naming the
     /// particle, where it is, the step and the first quantity that went bad (the velocity is
     /// updated before the position, so a non-finite velocity is named before the position it
-    /// spoils).
-    fn check_state(&self) -> Result<(), SimError> {
+    /// spoils). `boundary_speed` is the fastest boundary particle's speed of the step, the
+    /// one its time step was chosen with (measured once per step).
+    fn check_state(&self, boundary_speed: Real) -> Result<(), SimError> {
         let (f, resolvable) = (&self.fluid, self.resolvable);
         let finite = |v: &Vec3| v.iter().all(|c| c.is_finite());
-        let bound = self.speed_bound_m_s + self.boundary.max_speed();
+        let bound = self.speed_bound_m_s + boundary_speed;
         let bound2 = bound * bound;
         let bad = (0..f.len()).into_par_iter().find_first(|&i| {
             !(finite(&f.positions[i])
