@@ -195,3 +195,43 @@ fn a_child_on_a_rotating_parent_has_the_composed_rigid_velocity() {
     assert!(!motion.is_static());
     assert!(ComposedMotion::new(RigidMotion::fixed(), RigidMotion::fixed()).is_static());
 }
+
+/// The bodies' speed scale over a run (`Boundary::peak_body_speed_m_s`) is the fastest
+/// particle speed after the spin-up, and counts a carried rotor's own speed and its
+/// carrier's: equal to the largest speed `Boundary::update` reports over the same times.
+#[test]
+fn peak_body_speed_is_the_fastest_reported_speed_over_the_run() {
+    let center = Vec3::new(0.8, 0.1, 0.6);
+    let omega = 4.0 * PI;
+    let spinning = RigidMotion::rotating(center, Vec3::y(), omega).ramped(0.5).unwrap();
+    let mut boundary = body(Box::new(spinning), rotor_points(center));
+    let radius = rotor_points(center)
+        .iter()
+        .map(|x| Vec3::new(x.x - center.x, 0.0, x.z - center.z).norm())
+        .fold(0.0, Real::max);
+    // At t = 0 the rotor is at rest; over the run its rim reaches omega r.
+    assert_eq!(boundary.peak_body_speed_m_s(0.0, 0), 0.0);
+    let peak = boundary.peak_body_speed_m_s(2.0, 64);
+    assert!(
+        (peak - omega * radius).abs() < 1e-4 * peak,
+        "{peak} vs {}",
+        omega * radius
+    );
+    let mut reported: Real = 0.0;
+    for k in 0..=64 {
+        boundary.update(2.0 * k as Real / 64.0);
+        reported = reported.max(boundary.max_speed());
+    }
+    assert!((peak - reported).abs() < 1e-5 * peak, "{peak} vs {reported}");
+    // Carried by a hull at 0.4 m/s along x: at most omega r + 0.4, at least either alone.
+    let hull = RigidMotion::translating(Vec3::new(0.4, 0.0, 0.0));
+    let carried = ComposedMotion::new(hull, RigidMotion::rotating(center, Vec3::x(), omega));
+    let boundary = body(Box::new(carried), rotor_points(center));
+    let peak = boundary.peak_body_speed_m_s(2.0, 256);
+    let rim = rotor_points(center)
+        .iter()
+        .map(|x| Vec3::new(0.0, x.y - center.y, x.z - center.z).norm())
+        .fold(0.0, Real::max);
+    assert!(peak <= omega * rim + 0.4 + 1e-4, "{peak}");
+    assert!(peak >= (omega * rim).hypot(0.4) - 1e-4, "{peak}");
+}

@@ -229,4 +229,35 @@ impl Boundary {
         }
         self.velocities.iter().map(|v| v.norm()).fold(0.0, Real::max)
     }
+
+    /// The fastest any moving body's particle goes at the `samples + 1` times
+    /// `k horizon_s / samples` (m/s): the speed scale of the bodies over a run of
+    /// `horizon_s` seconds. Exact for motions at constant velocities once any ramp is over;
+    /// `samples` 0 reads t = 0 only.
+    pub fn peak_body_speed_m_s(&self, horizon_s: Real, samples: usize) -> Real {
+        let times: Vec<Real> = (0..=samples)
+            .map(|k| {
+                if samples == 0 {
+                    0.0
+                } else {
+                    horizon_s * k as Real / samples as Real
+                }
+            })
+            .collect();
+        self.bodies
+            .iter()
+            .filter(|b| !b.motion.is_static())
+            .flat_map(|body| times.iter().map(move |&t| (body, t)))
+            .map(|(body, t)| {
+                let pose = body.motion.pose(t);
+                body.rest_positions
+                    .par_iter()
+                    .map(|x0| {
+                        let r = pose.rotation * x0;
+                        (pose.angular_velocity_rad_s.cross(&r) + pose.linear_velocity_m_s).norm()
+                    })
+                    .reduce(|| 0.0, Real::max)
+            })
+            .fold(0.0, Real::max)
+    }
 }

@@ -53,4 +53,7 @@ pub struct InitContext<'a> {
     pub kernel: &'a CubicSpline,
     /// The scene's seed, for models that draw random numbers and have no seed of their own.
     pub seed: u64,
+    /// The scene's speed scale (m/s, [`Simulation::reference_speed_m_s`](crate::Simulation::reference_speed_m_s)):
+    /// the fall speed `sqrt(2 |g| H)`, the fastest initial particle, emitter or boundary point.
+    pub reference_speed_m_s: Real,
 }

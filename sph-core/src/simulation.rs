@@ -74,6 +74,11 @@ pub struct SimulationConfig {
     /// gravity), the fastest initial fluid particle and the fastest emitter; a scene where
     /// all three are zero has no bound. Default 100; 0 switches the check off.
     pub speed_bound_factor: Real,
+    /// The fastest a boundary particle moves during the run (m/s), counted in the scene's
+    /// reference speed ([`Simulation::reference_speed_m_s`]) with the boundary's speed at
+    /// t = 0. The scene builder takes it from the bodies' prescribed motions; default 0 (the
+    /// boundary's initial velocities only).
+    pub body_speed_m_s: Real,
 }
 
 impl Default for SimulationConfig {
@@ -91,6 +96,7 @@ impl Default for SimulationConfig {
             strict_solver_limits: false,
             seed: 0,
             speed_bound_factor: 100.0,
+            body_speed_m_s: 0.0,
         }
     }
 }
@@ -151,6 +157,8 @@ pub struct Simulation {
     /// [`SimulationConfig::speed_bound_factor`] times the scene's reference speed (m/s);
     /// infinite when there is no bound.
     speed_bound_m_s: Real,
+    /// The scene's speed scale (m/s): see [`Simulation::reference_speed_m_s`].
+    reference_speed_m_s: Real,
     last_divergence: SolveReport,
     last_density: SolveReport,
     timings: StepTimings,
@@ -253,6 +261,7 @@ impl Simulation {
         fluid.reserve_ids_after_existing();
         let emitter_states = config.emitters.iter().map(|_| EmitterState::new()).collect();
         let reference = reference_speed(&fluid, &boundary, &config.emitters, config.gravity_m_s2);
+        let reference_speed_m_s = reference.max(config.body_speed_m_s).max(boundary.max_speed());
         let speed_bound_m_s = if config.speed_bound_factor > 0.0 && reference > 0.0 {
             config.speed_bound_factor * reference
         } else {
@@ -275,6 +284,7 @@ impl Simulation {
             emitter_states,
             resolvable,
             speed_bound_m_s,
+            reference_speed_m_s,
             last_divergence: SolveReport::none(),
             last_density: SolveReport::none(),
             timings: StepTimings::default(),
@@ -289,6 +299,7 @@ impl Simulation {
             neighbors: &sim.neighbors,
             kernel: &sim.kernel,
             seed: sim.config.seed,
+            reference_speed_m_s: sim.reference_speed_m_s,
         };
         sim.pressure.init(&mut ictx)?;
         sim.turbulence.init(&mut ictx)?;
@@ -408,6 +419,15 @@ impl Simulation {
     /// The kernel.
     pub fn kernel(&self) -> &CubicSpline {
         &self.kernel
+    }
+
+    /// The scene's speed scale (m/s), handed to the methods at `init` (WCSPH sets its sound
+    /// speed from it): the largest of `sqrt(2 |g| H)` (H: the initial fluid's and
+    /// boundary's extent along gravity), the fastest initial fluid particle, the fastest
+    /// emitter and the fastest boundary particle ([`SimulationConfig::body_speed_m_s`] and
+    /// the boundary's velocities at t = 0).
+    pub fn reference_speed_m_s(&self) -> Real {
+        self.reference_speed_m_s
     }
 
     /// The configuration.

@@ -129,6 +129,7 @@ pub fn run_project(case: &mut Case, solver: &mut dyn PressureSolver) -> SolveRep
         neighbors: &case.neighbors,
         kernel: &case.kernel,
         seed: 0,
+        reference_speed_m_s: 0.0,
     };
     solver.init(&mut init).unwrap();
     let mut ctx = context(case);

@@ -30,10 +30,17 @@ use sph_core::{FieldId, Fluid, InitContext, PressureSolver, Real, SimError, Solv
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WcsphParams {
-    /// The stiffness k of the Tait equation (Pa). Default 50 000 Pa (docs/methods.md section 4),
-    /// for scenes of about 1 m: sound speed `sqrt(k gamma / rho0)` = 18.7 m/s, about
-    /// `10 sqrt(2 g H)` for H = 0.2 m, so a column of 0.35 m compresses by about 1 %.
+    /// The least stiffness k of the Tait equation (Pa). Default 50 000 Pa (docs/methods.md
+    /// section 4): sound speed `sqrt(k gamma / rho0)` = 18.7 m/s, about `10 sqrt(2 g H)` for
+    /// H = 0.2 m. Faster scenes raise it through `max_mach_number`.
     pub stiffness_pa: Real,
+    /// The largest Mach number `v_ref / c_s` allowed (in (0, 1]), `v_ref` the scene's speed
+    /// scale (the fall speed `sqrt(2 g H)`, the fastest initial particle, emitter or
+    /// boundary point; [`InitContext::reference_speed_m_s`]): `init` raises the stiffness to
+    /// `rho0 (v_ref / M)^2 / gamma` where `stiffness_pa` gives a slower sound. Default 0.1,
+    /// Monaghan's (1994) `c_s >= 10 v_max`, which keeps the density error near `M^2` = 1 %.
+    /// `null` uses `stiffness_pa` as given.
+    pub max_mach_number: Option<Real>,
     /// The exponent gamma of the Tait equation (dimensionless). Default 7, Becker and
     /// Teschner's (and Monaghan's) value for water.
     pub exponent: Real,
@@ -51,6 +58,7 @@ impl Default for WcsphParams {
     fn default() -> Self {
         Self {
             stiffness_pa: 50_000.0,
+            max_mach_number: Some(0.1),
             exponent: 7.0,
             acoustic_time_step_fraction: 0.4,
             mirror_boundary_pressure: false,
@@ -67,6 +75,15 @@ impl WcsphParams {
                 format!("{path}.exponent"),
                 self.exponent,
                 "an exponent in [1, 20] (7 for water)",
+            ));
+        }
+        if let Some(m) = self.max_mach_number
+            && !(m > 0.0 && m <= 1.0)
+        {
+            return Err(SimError::invalid(
+                format!("{path}.max_mach_number"),
+                m,
+                "a Mach number in (0, 1] (0.1 for 1 % density error), or null to keep stiffness_pa",
             ));
         }
         validate::fraction(
@@ -89,12 +106,28 @@ impl WcsphParams {
     pub fn sound_speed_m_s(&self, rest_density_kg_m3: Real) -> Real {
         (self.stiffness_pa * self.exponent / rest_density_kg_m3).sqrt()
     }
+
+    /// The stiffness (Pa) for a scene whose speed scale is `reference_speed_m_s`:
+    /// `stiffness_pa`, raised to `rho0 (v_ref / M)^2 / gamma` if that is larger (see
+    /// `max_mach_number`).
+    pub fn stiffness_for_pa(&self, rest_density_kg_m3: Real, reference_speed_m_s: Real) -> Real {
+        match self.max_mach_number {
+            Some(mach) if reference_speed_m_s.is_finite() => {
+                let sound = reference_speed_m_s / mach;
+                self.stiffness_pa
+                    .max(rest_density_kg_m3 * sound * sound / self.exponent)
+            }
+            _ => self.stiffness_pa,
+        }
+    }
 }
 
 /// The WCSPH pressure solver. `WcsphSolver::default()` runs with [`WcsphParams::default`].
 #[derive(Clone, Debug, Default)]
 pub struct WcsphSolver {
     params: WcsphParams,
+    /// `params` with the stiffness `init` chose for the scene's speed scale.
+    active: WcsphParams,
     pressure_field: Option<FieldId>,
     /// `p_i / rho_i^2` of the current step (m^5 / (kg s^2)).
     p_over_rho2: Vec<Real>,
@@ -105,14 +138,21 @@ impl WcsphSolver {
     pub fn new(params: WcsphParams) -> Result<Self, SimError> {
         params.validate("pressure")?;
         Ok(Self {
+            active: params.clone(),
             params,
             ..Self::default()
         })
     }
 
-    /// The parameters.
+    /// The parameters as given.
     pub fn params(&self) -> &WcsphParams {
         &self.params
+    }
+
+    /// The stiffness in use (Pa): `stiffness_pa`, raised by `init` for a fast scene
+    /// ([`WcsphParams::stiffness_for_pa`]).
+    pub fn stiffness_pa(&self) -> Real {
+        self.active.stiffness_pa
     }
 
     fn pressure_field(&mut self, fluid: &mut Fluid) -> Result<FieldId, SimError> {
@@ -128,17 +168,26 @@ impl PressureSolver for WcsphSolver {
         "wcsph"
     }
 
+    /// Registers `pressure` and sets the stiffness for the scene's speed scale
+    /// ([`WcsphParams::stiffness_for_pa`]).
     fn init(&mut self, ctx: &mut InitContext<'_>) -> Result<(), SimError> {
         self.pressure_field = Some(ctx.fluid.register_scalar_field(PRESSURE_FIELD)?);
+        let stiffness = self
+            .params
+            .stiffness_for_pa(ctx.fluid.rest_density(), ctx.reference_speed_m_s);
+        self.active = WcsphParams {
+            stiffness_pa: stiffness,
+            ..self.params.clone()
+        };
         Ok(())
     }
 
     /// `acoustic_time_step_fraction * h / c_s` (s).
     fn max_time_step_s(&self, ctx: &StepContext<'_>) -> Option<Real> {
-        let c = self.params.sound_speed_m_s(ctx.fluid.rest_density());
+        let c = self.active.sound_speed_m_s(ctx.fluid.rest_density());
         // The smoothing length of the cubic spline with support 2 h_s.
         let smoothing_length = 0.5 * ctx.kernel.support_radius();
-        Some(self.params.acoustic_time_step_fraction * smoothing_length / c)
+        Some(self.active.acoustic_time_step_fraction * smoothing_length / c)
     }
 
     /// Pressures from the current densities, then `v_i += dt a_i` with the acceleration of the
@@ -150,7 +199,7 @@ impl PressureSolver for WcsphSolver {
         let dt = ctx.dt;
         let rho0 = ctx.fluid.rest_density();
         let m = ctx.fluid.particle_mass();
-        let params = &self.params;
+        let params = &self.active;
         self.p_over_rho2.resize(n, 0.0);
 
         let rho = &ctx.fluid.densities;
@@ -169,7 +218,7 @@ impl PressureSolver for WcsphSolver {
         let q = &self.p_over_rho2;
         let pressure = ctx.fluid.fields.scalar(field);
         let inv_rho0_2 = 1.0 / (rho0 * rho0);
-        let mirror = self.params.mirror_boundary_pressure;
+        let mirror = self.active.mirror_boundary_pressure;
         ctx.fluid.velocities.par_iter_mut().enumerate().for_each(|(i, v)| {
             let qi = q[i];
             let mut fluid = Vec3::zeros();
@@ -240,6 +289,20 @@ mod tests {
                 },
                 "x.acoustic_time_step_fraction",
             ),
+            (
+                WcsphParams {
+                    max_mach_number: Some(0.0),
+                    ..WcsphParams::default()
+                },
+                "x.max_mach_number",
+            ),
+            (
+                WcsphParams {
+                    max_mach_number: Some(1.5),
+                    ..WcsphParams::default()
+                },
+                "x.max_mach_number",
+            ),
         ] {
             let msg = bad.validate("x").unwrap_err().to_string();
             assert!(msg.contains(key), "{msg}");
@@ -248,6 +311,46 @@ mod tests {
         assert!(serde_json::from_str::<WcsphParams>(r#"{"stiffness": 1.0}"#).is_err());
         let p: WcsphParams = serde_json::from_str(r#"{"stiffness_pa": 1000.0}"#).unwrap();
         assert_eq!((p.stiffness_pa, p.exponent), (1000.0, 7.0));
+    }
+
+    /// A scene faster than a tenth of the default sound speed gets the stiffness whose sound
+    /// speed is ten times its speed scale; a slower one keeps `stiffness_pa`; `null` keeps
+    /// it always.
+    #[test]
+    fn stiffness_keeps_the_mach_number_of_the_scene_at_most_a_tenth() {
+        let p = WcsphParams::default();
+        assert_eq!(p.stiffness_for_pa(1000.0, 0.0), 50_000.0);
+        assert_eq!(p.stiffness_for_pa(1000.0, 1.0), 50_000.0, "c_s 18.7 m/s > 10 m/s");
+        // The propeller's blade tips at 6.28 m/s: c_s 62.8 m/s.
+        let tip = 4.0 * std::f64::consts::PI as Real * 0.5;
+        let fast = WcsphParams {
+            stiffness_pa: p.stiffness_for_pa(1000.0, tip),
+            ..p.clone()
+        };
+        let c = fast.sound_speed_m_s(1000.0);
+        assert!((c - 10.0 * tip).abs() < 1e-4 * c, "{c}");
+        let fixed = WcsphParams {
+            max_mach_number: None,
+            ..p.clone()
+        };
+        assert_eq!(fixed.stiffness_for_pa(1000.0, tip), 50_000.0);
+        // `init` applies it from the context's speed scale, and the acoustic limit follows.
+        let mut case = compressed_block(false);
+        let mut solver = WcsphSolver::default();
+        solver
+            .init(&mut InitContext {
+                fluid: &mut case.fluid,
+                boundary: &case.boundary,
+                neighbors: &case.neighbors,
+                kernel: &case.kernel,
+                seed: 0,
+                reference_speed_m_s: tip,
+            })
+            .unwrap();
+        assert_eq!(solver.stiffness_pa(), fast.stiffness_pa);
+        let dt = solver.max_time_step_s(&context(&mut case)).unwrap();
+        let expected = 0.4 * 0.02 / (10.0 * tip);
+        assert!((dt - expected).abs() < 1e-4 * expected, "{dt} vs {expected}");
     }
 
     #[test]

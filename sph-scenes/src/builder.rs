@@ -33,6 +33,16 @@ pub struct BuiltScene {
 /// the fluid starts a little farther, where no particle starts compressed.
 pub const WALL_GAP_SPACINGS: Real = 1.04;
 
+/// The times at which the bodies' speeds are read for the scene's speed scale.
+const BODY_SPEED_SAMPLES: usize = 256;
+
+/// The span over which the bodies' speeds are read (s): the longest spin-up plus 2 s (a
+/// turn of anything rotating at 0.5 r/s or faster; motions are at constant velocities after
+/// their spin-up).
+fn body_speed_horizon_s(scene: &Scene) -> Real {
+    scene.solids.iter().map(|s| s.ramp_s).fold(0.0, Real::max) + 2.0
+}
+
 /// How far the boundary particles sit behind a solid's physical surface:
 /// `WALL_GAP_SPACINGS d - s / 2` (about 1.15 r), with `s` the volume-matched spacing (about
 /// 1.86 r). Fluid
@@ -331,6 +341,9 @@ pub fn build_scene_with(
         emitters: scene.emitters.iter().map(EmitterSpec::emitter).collect(),
         floor_height_m: scene.floor_height_m,
         seed: scene.seed,
+        // The bodies' speed scale (WCSPH's sound speed follows it), read over a span that
+        // does not depend on the run's duration, so that a resumed, longer run sees the same.
+        body_speed_m_s: boundary.peak_body_speed_m_s(body_speed_horizon_s(scene), BODY_SPEED_SAMPLES),
         ..SimulationConfig::default()
     };
     let before = fluid.len();

@@ -9,27 +9,10 @@ use sph_scenes::{MethodRegistry, build_scene, builtin_scene};
 
 const ENERGY_RISE_BOUND: f64 = 0.005;
 
-/// Micropolar parameters similar (Froude scaling: lengths by `l`, times by `sqrt(l)`) to the
-/// defaults, which are the paper's at r = 1 cm, on this column of r = 0.77 mm: `nu_t` and the
-/// angular viscosity are kinematic viscosities (m^2/s, scale `l^1.5`), the inverse
-/// micro-inertia is 1/m^2 (scale `l^-2`). With the unscaled defaults the coupling term, which
-/// Bender et al. (2019) keep without Eringen's vortex viscosity, feeds the flow
-/// `nu_t sum w . curl v` and the total energy rises by 1.8 % of the potential energy in 150 steps.
-fn scaled_micropolar(scene: &mut sph_scenes::Scene) {
-    let l = (scene.particle_radius_m / 0.01) as f64;
-    let p = &mut scene.turbulence.params;
-    p.insert("transfer_coefficient".into(), serde_json::json!(0.1 * l.powf(1.5)));
-    p.insert("angular_viscosity".into(), serde_json::json!(0.1 * l.powf(1.5)));
-    p.insert("inverse_microinertia".into(), serde_json::json!(0.5 / (l * l)));
-}
-
 fn check_pair(registry: &MethodRegistry, solver: &str, model: &str, steps: u64) {
     let mut scene = builtin_scene("dam-break").unwrap();
     scene.pressure = MethodSpec::named(solver);
     scene.turbulence = MethodSpec::named(model);
-    if model == "micropolar" {
-        scaled_micropolar(&mut scene);
-    }
     let mut built = build_scene(&scene, registry).unwrap_or_else(|e| panic!("{solver} / {model}: {e}"));
     let n0 = built.simulation.fluid.len();
     let summary = run_scene(

@@ -430,13 +430,18 @@ fn iisph_meets_its_tolerance_and_agrees_with_dfsph() {
 /// particle ever passes a wall.
 #[test]
 fn wcsph_compresses_by_g_h_over_c_squared_and_stays_in_the_tank() {
-    let params = WcsphParams::default();
-    let c = params.sound_speed_m_s(RHO0 as Real) as f64;
+    let given = WcsphParams::default();
     let mut sim = simulation(
         fluid_block(),
-        Box::new(WcsphSolver::new(params.clone()).unwrap()),
+        Box::new(WcsphSolver::new(given.clone()).unwrap()),
         5.0e-3,
     );
+    // The stiffness the solver took for this tank's speed scale (Mach number 0.1).
+    let params = WcsphParams {
+        stiffness_pa: given.stiffness_for_pa(RHO0 as Real, sim.reference_speed_m_s()),
+        ..given
+    };
+    let c = params.sound_speed_m_s(RHO0 as Real) as f64;
     let (settle, window) = (1.0, 0.5);
     // The acoustic period 4 H / c is about 0.08 s: the window averages over six of them.
     // The compression against depth over the interior (farther than 1.5 h from the side

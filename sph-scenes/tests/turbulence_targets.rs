@@ -192,7 +192,7 @@ fn rigid_rotation_vrsph() {
 }
 
 #[test]
-#[ignore = "issue #11: micropolar's published form (nu_t 0.08) misses |dKE| <= max(2 |dKE_none|, 1e-3): measured dKE +0.29 against none's -0.0258 (bound 0.0516); its coupling is a negative viscosity of nu_t / 2 (docs/methods.md section 7)"]
+#[ignore = "issue #11: micropolar's published form (nu_t 0.08 at r = 1 cm, 0.028 m^2/s scaled to this r = 5 mm) misses |dKE| <= max(2 |dKE_none|, 1e-3): measured dKE +0.113 against none's -0.0258 (bound 0.0516); its coupling is a negative viscosity of nu_t / 2 (docs/methods.md section 7)"]
 fn rigid_rotation_micropolar() {
     rotation_case("micropolar nu_t=0.08 (paper)");
 }

@@ -52,7 +52,7 @@ pub use correction_params::{CorrectionSign, LossReading, VortexCorrectionParams}
 pub use full_biot_savart::{FullBiotSavartModel, FullBiotSavartParams};
 pub use loss_reading::{CARRIED_VORTICITY_FIELD, CARRIED_VORTICITY_VALID_FIELD, LossTracker};
 pub use mcvsph::{McvsphModel, McvsphParams};
-pub use micropolar::{MICRO_ROTATION_FIELD, MicropolarModel, MicropolarParams};
+pub use micropolar::{MICRO_ROTATION_FIELD, MicropolarCoefficients, MicropolarModel, MicropolarParams};
 pub use sampling::{VORTEX_SAMPLE_FIELD, VortexSampleSet, VortexSamplingParams};
 pub use vorticity_loss::{VORTICITY_LOSS_FIELD, VorticityLoss};
 pub use vrsph::{STREAM_FUNCTION_FIELD, VorticityRefinementModel, VorticityRefinementParams};

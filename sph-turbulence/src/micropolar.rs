@@ -52,8 +52,12 @@ pub const MICRO_ROTATION_FIELD: &str = "micro_rotation";
 
 /// The parameters of [`MicropolarModel`] (defaults of SPlisHSPlasH's micropolar model).
 ///
-/// In SI units `nu_t` is m^2/s, `Theta^-1` 1/m^2 and `zeta` m^2; like SPlisHSPlasH and the
-/// papers we give them as plain coefficients.
+/// In SI units `nu_t` is m^2/s, `Theta^-1` 1/m^2 and `zeta` m^2 (as the per-step increment
+/// uses it). The papers give them at the resolution of their scenes, so the three
+/// coefficients are read at `reference_particle_radius_m` and scaled to the simulation's
+/// particle radius `r` as a Froude-similar flow is (lengths by `l = r / r_ref`, times by
+/// `sqrt(l)`): `nu_t` by `l^1.5`, `Theta^-1` by `l^-2`, `zeta` by `l^2`
+/// ([`MicropolarCoefficients::scaled`]; `docs/methods.md` section 7).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MicropolarParams {
@@ -68,6 +72,42 @@ pub struct MicropolarParams {
     /// Keep Eringen's vortex viscosity `nu_t lap v` in the momentum equation, which makes
     /// the coupling dissipative. Default `false`: Bender et al.'s published form.
     pub vortex_viscosity: bool,
+    /// The particle radius (m, > 0) at which the three coefficients are given. Default 0.01,
+    /// the radius of the authors' scene files (Bender et al.'s and Ye et al.'s), for which
+    /// the defaults and the figures' values were chosen. `null`: the coefficients are used
+    /// as given, at every resolution.
+    pub reference_particle_radius_m: Option<Real>,
+}
+
+/// The coefficients [`MicropolarModel`] applies, at the simulation's particle radius.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MicropolarCoefficients {
+    /// `nu_t` (m^2/s).
+    pub transfer_coefficient_m2_s: Real,
+    /// `Theta^-1` (1/m^2).
+    pub inverse_microinertia_per_m2: Real,
+    /// `zeta` (m^2).
+    pub angular_viscosity_m2: Real,
+}
+
+impl MicropolarCoefficients {
+    /// The parameters' coefficients at particle radius `particle_radius_m`: scaled from
+    /// `reference_particle_radius_m` like a Froude-similar flow (lengths by
+    /// `l = r / r_ref`, times and therefore the step by `sqrt(l)`). `nu_t` is a kinematic
+    /// viscosity (`l^1.5`), `Theta^-1` an inverse area (`l^-2`, so that the relaxation rate
+    /// `2 Theta^-1 nu_t` scales as an inverse time, `l^-0.5`), and `zeta` an area (`l^2`, so
+    /// that the per-step smoothing fraction `Theta^-1 zeta` is the same at every
+    /// resolution). Without a reference radius, the parameters as given.
+    pub fn scaled(params: &MicropolarParams, particle_radius_m: Real) -> Self {
+        let l = params
+            .reference_particle_radius_m
+            .map_or(1.0, |reference| particle_radius_m / reference);
+        Self {
+            transfer_coefficient_m2_s: params.transfer_coefficient * l * l.sqrt(),
+            inverse_microinertia_per_m2: params.inverse_microinertia / (l * l),
+            angular_viscosity_m2: params.angular_viscosity * l * l,
+        }
+    }
 }
 
 impl Default for MicropolarParams {
@@ -77,6 +117,7 @@ impl Default for MicropolarParams {
             inverse_microinertia: 0.5,
             angular_viscosity: 0.1,
             vortex_viscosity: false,
+            reference_particle_radius_m: Some(0.01),
         }
     }
 }
@@ -86,7 +127,15 @@ impl MicropolarParams {
     pub fn validate(&self, path: &str) -> Result<(), SimError> {
         non_negative(path, "transfer_coefficient", self.transfer_coefficient)?;
         non_negative(path, "inverse_microinertia", self.inverse_microinertia)?;
-        non_negative(path, "angular_viscosity", self.angular_viscosity)
+        non_negative(path, "angular_viscosity", self.angular_viscosity)?;
+        match self.reference_particle_radius_m {
+            Some(r) if !(r.is_finite() && r > 0.0) => Err(SimError::invalid(
+                format!("{path}.reference_particle_radius_m"),
+                r,
+                "a positive, finite radius (m), or null to use the coefficients as given",
+            )),
+            _ => Ok(()),
+        }
     }
 }
 
@@ -94,6 +143,8 @@ impl MicropolarParams {
 #[derive(Debug, Default)]
 pub struct MicropolarModel {
     params: MicropolarParams,
+    /// The coefficients at the simulation's particle radius (set by `init`).
+    coefficients: Option<MicropolarCoefficients>,
     field: Option<FieldId>,
     /// `dw/dt` without the angular-viscosity term (1/s^2).
     rate: Vec<Vec3>,
@@ -124,9 +175,21 @@ impl MicropolarModel {
         &self.params
     }
 
+    /// The coefficients applied, at the simulation's particle radius (`None` before `init`).
+    pub fn coefficients(&self) -> Option<MicropolarCoefficients> {
+        self.coefficients
+    }
+
     fn field(&self) -> Result<FieldId, SimError> {
-        self.field
-            .ok_or_else(|| SimError::invalid(Self::NAME, "not initialised", "init must run before the first step"))
+        self.field.ok_or_else(Self::not_initialised)
+    }
+
+    fn coefficients_or_err(&self) -> Result<MicropolarCoefficients, SimError> {
+        self.coefficients.ok_or_else(Self::not_initialised)
+    }
+
+    fn not_initialised() -> SimError {
+        SimError::invalid(Self::NAME, "not initialised", "init must run before the first step")
     }
 }
 
@@ -135,21 +198,25 @@ impl TurbulenceModel for MicropolarModel {
         Self::NAME
     }
 
-    /// Registers the micro-rotation `micro_rotation`, zero initially.
+    /// Registers the micro-rotation `micro_rotation`, zero initially, and scales the
+    /// coefficients to the fluid's particle radius.
     fn init(&mut self, ctx: &mut InitContext<'_>) -> Result<(), SimError> {
         self.field = Some(ctx.fluid.register_vector_field(MICRO_ROTATION_FIELD)?);
+        self.coefficients = Some(MicropolarCoefficients::scaled(
+            &self.params,
+            ctx.fluid.particle_radius(),
+        ));
         Ok(())
     }
 
     /// Adds `nu_t curl w` to the accelerations and takes the rates of `w` from `u(n)`.
     fn add_accelerations(&mut self, ctx: &mut StepContext<'_>) -> Result<(), SimError> {
         let field = self.field()?;
-        let MicropolarParams {
-            transfer_coefficient: nu_t,
-            inverse_microinertia: inv_theta,
-            angular_viscosity: zeta,
-            ..
-        } = self.params;
+        let MicropolarCoefficients {
+            transfer_coefficient_m2_s: nu_t,
+            inverse_microinertia_per_m2: inv_theta,
+            angular_viscosity_m2: zeta,
+        } = self.coefficients_or_err()?;
         let fluid = &mut *ctx.fluid;
         let n = fluid.len();
         let (nb, boundary) = (ctx.neighbors, ctx.boundary);
@@ -224,7 +291,7 @@ impl TurbulenceModel for MicropolarModel {
                 ctx.boundary,
                 ctx.neighbors,
                 h,
-                dt * self.params.transfer_coefficient,
+                dt * self.coefficients_or_err()?.transfer_coefficient_m2_s,
                 &mut self.diffusion,
             );
         }
@@ -380,6 +447,7 @@ fn implicit_diffusion(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use approx::assert_relative_eq;
     use sph_core::CubicSpline;
     use sph_core::operators::compute_densities;
 
@@ -453,5 +521,42 @@ mod tests {
             !MicropolarParams::default().vortex_viscosity,
             "the published form is the default"
         );
+        for bad in [0.0, -0.01, Real::NAN] {
+            let err = MicropolarParams {
+                reference_particle_radius_m: Some(bad),
+                ..Default::default()
+            }
+            .validate("micropolar")
+            .unwrap_err()
+            .to_string();
+            assert!(err.contains("micropolar.reference_particle_radius_m"), "{err}");
+        }
+    }
+
+    #[test]
+    fn coefficients_scale_like_a_froude_similar_flow() {
+        let params = MicropolarParams::default();
+        let at_reference = MicropolarCoefficients::scaled(&params, 0.01);
+        assert_relative_eq!(at_reference.transfer_coefficient_m2_s, 0.1, max_relative = 1e-6);
+        assert_relative_eq!(at_reference.inverse_microinertia_per_m2, 0.5, max_relative = 1e-6);
+        assert_relative_eq!(at_reference.angular_viscosity_m2, 0.1, max_relative = 1e-6);
+        // A quarter of the radius: nu_t by 1/8, Theta^-1 by 16, zeta by 1/16.
+        let quarter = MicropolarCoefficients::scaled(&params, 0.0025);
+        assert_relative_eq!(quarter.transfer_coefficient_m2_s, 0.1 / 8.0, max_relative = 1e-6);
+        assert_relative_eq!(quarter.inverse_microinertia_per_m2, 8.0, max_relative = 1e-6);
+        assert_relative_eq!(quarter.angular_viscosity_m2, 0.1 / 16.0, max_relative = 1e-6);
+        // The relaxation rate is an inverse time (l^-0.5); the per-step smoothing is invariant.
+        let rate = |c: &MicropolarCoefficients| 2.0 * c.inverse_microinertia_per_m2 * c.transfer_coefficient_m2_s;
+        assert_relative_eq!(rate(&quarter), rate(&at_reference) * 2.0, max_relative = 1e-6);
+        let smoothing = |c: &MicropolarCoefficients| c.inverse_microinertia_per_m2 * c.angular_viscosity_m2;
+        assert_relative_eq!(smoothing(&quarter), smoothing(&at_reference), max_relative = 1e-6);
+        let unscaled = MicropolarCoefficients::scaled(
+            &MicropolarParams {
+                reference_particle_radius_m: None,
+                ..params
+            },
+            0.0025,
+        );
+        assert_eq!(unscaled, at_reference);
     }
 }

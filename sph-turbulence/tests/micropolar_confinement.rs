@@ -23,6 +23,8 @@ fn micro_rotation_relaxes_to_the_angular_velocity_of_a_rigid_rotation() {
         transfer_coefficient: 0.5,
         inverse_microinertia: 2.0,
         angular_viscosity: 0.1,
+        // The coefficients as given: the rate below is theirs.
+        reference_particle_radius_m: None,
         ..Default::default()
     };
     // dw/dt = Theta^-1 nu_t (curl v - 2 w): w -> curl v / 2 = Omega at the rate 2 Theta^-1 nu_t.
@@ -137,6 +139,7 @@ fn the_published_coupling_feeds_a_swirl_and_the_vortex_viscosity_makes_it_dissip
             inverse_microinertia: 0.5,
             angular_viscosity: 0.0,
             vortex_viscosity,
+            reference_particle_radius_m: None,
         };
         let inverse_microinertia = params.inverse_microinertia;
         let mut model = MicropolarModel::new(params).unwrap();

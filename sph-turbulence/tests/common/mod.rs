@@ -76,6 +76,7 @@ impl Block {
             neighbors: &self.neighbors,
             kernel: &self.kernel,
             seed,
+            reference_speed_m_s: 0.0,
         }
     }
 
