@@ -2,19 +2,21 @@
 //! simulated seconds of `dam-break` (through the impact on the far wall and the run-up) and
 //! of `propeller` at about 10 000 fluid particles. Per run: whether it finished without a
 //! `SimError` (a non-finite or runaway state, a particle beyond every extent), the most
-//! fluid particles found through a wall (outside a container's closed faces by more than a
-//! particle radius, or inside a solid, checked every 10 steps), and the largest total energy
+//! fluid particles found through a wall (beyond a container's closed face by more than a
+//! particle radius, within the face's extent and not having left over an open face, checked
+//! every step; or inside a solid, checked every 10 steps), and the largest total energy
 //! over its initial value where nothing drives the flow (`dam-break`). Writes
 //! `target/stability/report.md` and `report.csv`; exits non-zero when a run fails a check.
 //! Resumable: a run whose row is in `report.csv` is not run again.
 
-use sph_core::{Real, Simulation, Vec3};
+use sph_core::{Real, Simulation};
 use sph_scenes::builtin::builtin;
 use sph_scenes::output::write_atomic;
 use sph_scenes::runner::{RunOptions, run_scene};
 use sph_scenes::scene::{BoxFace, MethodSpec, Scene, Shape};
 use sph_scenes::solid_interiors::SolidInteriors;
 use sph_scenes::{MethodRegistry, SceneError, build_scene};
+use std::collections::HashSet;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -49,8 +51,9 @@ pub struct StabilityArgs {
     out: PathBuf,
 }
 
-/// How often fluid is looked for behind walls (steps).
-const WALL_CHECK_EVERY: u64 = 10;
+/// How often fluid is looked for inside solids (steps); container walls are checked every
+/// step.
+const SOLID_CHECK_EVERY: u64 = 10;
 
 const CSV_HEADER: &str = "scene,pressure,turbulence,fluid_particles,steps,simulated_s,wall_s,error,through_walls_max,max_energy_over_initial,energy_checked,result";
 
@@ -96,11 +99,17 @@ impl Row {
 /// A box container's inner corners (m) and `open[axis][side]`.
 type ContainerBox = ([Real; 3], [Real; 3], [[bool; 2]; 3]);
 
-/// The closed faces of the scene's box containers: fluid farther than a particle radius
-/// beyond one went through it.
+/// The closed faces of the scene's box containers, and which fluid particles went through
+/// one: beyond a closed face by more than a particle radius while within the face's extent
+/// along the other two axes (below the rim of an open-topped tank), and not having left the
+/// container over an open face since they were last inside it. A splash that flies over the
+/// rim and lands outside is not a particle through a wall.
 struct Walls {
     boxes: Vec<ContainerBox>,
     tolerance: Real,
+    /// Ids of the fluid particles that are, or were since they were last inside every
+    /// container, beyond an open face.
+    over_open_face: HashSet<u32>,
 }
 
 impl Walls {
@@ -122,17 +131,47 @@ impl Walls {
         Self {
             boxes,
             tolerance: scene.particle_radius_m,
+            over_open_face: HashSet::new(),
         }
     }
 
-    fn through(&self, sim: &Simulation) -> usize {
+    /// Updates which particles left over an open face and returns how many are through a
+    /// closed one now. Called every step, so that a particle is seen above a rim before it
+    /// falls past it.
+    fn through(&mut self, sim: &Simulation) -> usize {
         let t = self.tolerance;
-        let outside = |p: &Vec3| {
-            self.boxes.iter().any(|(min, max, open)| {
-                (0..3).any(|k| (!open[k][0] && p[k] < min[k] - t) || (!open[k][1] && p[k] > max[k] + t))
-            })
-        };
-        sim.fluid.positions.iter().filter(|p| outside(p)).count()
+        let mut through = 0;
+        for (p, id) in sim.fluid.positions.iter().zip(&sim.fluid.ids) {
+            let mut inside_all = true;
+            let mut over_open = false;
+            let mut beyond_closed = false;
+            for (min, max, open) in &self.boxes {
+                let within = |k: usize| p[k] >= min[k] - t && p[k] <= max[k] + t;
+                for k in 0..3 {
+                    let sides = [p[k] < min[k] - t, p[k] > max[k] + t];
+                    for side in 0..2 {
+                        if !sides[side] {
+                            continue;
+                        }
+                        inside_all = false;
+                        if open[k][side] {
+                            over_open = true;
+                        } else if (0..3).filter(|&j| j != k).all(within) {
+                            beyond_closed = true;
+                        }
+                    }
+                }
+            }
+            if inside_all {
+                self.over_open_face.remove(id);
+            } else if over_open {
+                self.over_open_face.insert(*id);
+            }
+            if beyond_closed && !self.over_open_face.contains(id) {
+                through += 1;
+            }
+        }
+        through
     }
 }
 
@@ -194,10 +233,14 @@ fn run_one(registry: &MethodRegistry, args: &StabilityArgs, name: &str, pressure
         ..RunOptions::in_memory(duration_for(args, model), None)
     };
     let started = Instant::now();
+    let mut walls = walls;
     let result = run_scene(&mut built, &opts, |sim, m| {
         e_max = e_max.max(m.total_energy);
-        if sim.steps_done() % WALL_CHECK_EVERY == 0 {
-            through = through.max(walls.through(sim) + interiors.total_fluid_inside(sim));
+        let beyond = walls.through(sim);
+        if sim.steps_done() % SOLID_CHECK_EVERY == 0 {
+            through = through.max(beyond + interiors.total_fluid_inside(sim));
+        } else {
+            through = through.max(beyond);
         }
     });
     row.wall_s = started.elapsed().as_secs_f64();
@@ -276,8 +319,9 @@ fn run_table(args: &StabilityArgs) -> Result<bool, SceneError> {
         "# Stability: every pressure solver under every turbulence model\n\n\
          2 simulated seconds of `dam-break` and of `propeller` at reduced size (0.25 s with `full_biot_savart`, \
          whose sum is quadratic); `through walls` is the most \
-         fluid particles found beyond a container's closed face (by more than a particle radius) or inside a \
-         solid, checked every 10 steps; `E_max / E_0` the largest total energy over the initial one (checked \
+         fluid particles found beyond a container's closed face (by more than a particle radius, within the \
+         face's extent, not having left over an open face such as an open top's rim; checked every step) or \
+         inside a solid (checked every 10 steps); `E_max / E_0` the largest total energy over the initial one (checked \
          on `dam-break`, where nothing drives the flow).\n\n\
          | scene | pressure | turbulence | fluid particles | simulated (s) | steps | wall (s) | through walls | E_max / E_0 | result |\n\
          |---|---|---|---|---|---|---|---|---|---|\n",
@@ -305,4 +349,42 @@ fn run_table(args: &StabilityArgs) -> Result<bool, SceneError> {
         args.out.join("report.md").display()
     );
     Ok(all_passed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sph_core::Vec3;
+
+    /// A particle pushed through the far wall below the rim counts; one that flies over the
+    /// open top's rim and lands outside does not; one back inside is forgiven its flight.
+    #[test]
+    fn walls_count_particles_through_a_closed_face_not_over_the_rim() {
+        let scene = builtin("dam-break").unwrap().scene();
+        let (min, max) = match &scene.solids[0].shape {
+            Shape::BoxContainer { min, max, .. } => (*min, *max),
+            other => panic!("dam-break's first solid is {other:?}"),
+        };
+        let r = scene.particle_radius_m;
+        let mut built = build_scene(&scene, &MethodRegistry::with_builtins()).unwrap();
+        let mut walls = Walls::new(&scene);
+        let sim = &mut built.simulation;
+        assert_eq!(walls.through(sim), 0, "the initial column is inside the tank");
+        let mid_z = 0.5 * (min[2] + max[2]);
+        // Through the far wall (x max), below the rim.
+        sim.fluid.positions[0] = Vec3::new(max[0] + 3.0 * r, 0.5 * max[1], mid_z);
+        assert_eq!(walls.through(sim), 1);
+        // Particle 1 goes over the rim, then falls outside the far wall.
+        sim.fluid.positions[1] = Vec3::new(max[0] - r, max[1] + 3.0 * r, mid_z);
+        assert_eq!(walls.through(sim), 1);
+        sim.fluid.positions[1] = Vec3::new(max[0] + 3.0 * r, max[1] + 3.0 * r, mid_z);
+        assert_eq!(walls.through(sim), 1, "above the rim, beyond the wall's plane");
+        sim.fluid.positions[1] = Vec3::new(max[0] + 3.0 * r, 0.5 * max[1], mid_z);
+        assert_eq!(walls.through(sim), 1, "landed outside after flying over the rim");
+        // Back inside, then through the floor: counted.
+        sim.fluid.positions[1] = Vec3::new(0.5 * max[0], 0.5 * max[1], mid_z);
+        assert_eq!(walls.through(sim), 1);
+        sim.fluid.positions[1] = Vec3::new(0.5 * max[0], min[1] - 3.0 * r, mid_z);
+        assert_eq!(walls.through(sim), 2);
+    }
 }
