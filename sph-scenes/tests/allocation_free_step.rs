@@ -96,21 +96,23 @@ fn steps_allocate_nothing_after_warm_up() {
     }
 }
 
-/// The same for every turbulence model under DFSPH (the full Biot-Savart sum over its
-/// O(N^2) pairs for fewer steps).
+/// The same for every turbulence model under every pressure solver (the full Biot-Savart
+/// sum over its O(N^2) pairs for fewer steps).
 #[test]
-fn turbulence_models_allocate_nothing_after_warm_up() {
-    for (model, warm, counted) in [
-        ("mcvsph", 20, 24),
-        ("micropolar", 20, 24),
-        ("vrsph", 20, 24),
-        ("confinement", 20, 24),
-        ("full_biot_savart", 6, 5),
-    ] {
-        let n = allocations_after_warm_up("dfsph", model, warm, counted);
-        assert_eq!(
-            n, 0,
-            "dfsph + {model}: {n} allocations in {counted} steps after warm-up"
-        );
+fn every_solver_under_every_turbulence_model_allocates_nothing_after_warm_up() {
+    for solver in ["dfsph", "iisph", "wcsph"] {
+        for (model, warm, counted) in [
+            ("mcvsph", 20, 24),
+            ("micropolar", 20, 24),
+            ("vrsph", 20, 24),
+            ("confinement", 20, 24),
+            ("full_biot_savart", 6, 5),
+        ] {
+            let n = allocations_after_warm_up(solver, model, warm, counted);
+            assert_eq!(
+                n, 0,
+                "{solver} + {model}: {n} allocations in {counted} steps after warm-up"
+            );
+        }
     }
 }
