@@ -59,6 +59,17 @@ static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 /// (no thread locals, no buffers sized by the thread count in the step), so one thread runs
 /// every allocation the step's own code makes.
 fn allocations_after_warm_up(solver: &str, turbulence: &str, warm: usize, counted: usize) -> usize {
+    allocations_with_params(solver, turbulence, serde_json::Map::new(), warm, counted)
+}
+
+/// [`allocations_after_warm_up`] with the model's parameter block `params`.
+fn allocations_with_params(
+    solver: &str,
+    turbulence: &str,
+    params: serde_json::Map<String, serde_json::Value>,
+    warm: usize,
+    counted: usize,
+) -> usize {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let registry = MethodRegistry::with_builtins();
     let pool = rayon::ThreadPoolBuilder::new()
@@ -74,6 +85,7 @@ fn allocations_after_warm_up(solver: &str, turbulence: &str, warm: usize, counte
         .unwrap();
     scene.pressure = sph_scenes::scene::MethodSpec::named(solver);
     scene.turbulence = sph_scenes::scene::MethodSpec::named(turbulence);
+    scene.turbulence.params = params;
     let mut built = build_scene(&scene, &registry).unwrap();
     let sim = &mut built.simulation;
     pool.install(|| {
@@ -114,5 +126,23 @@ fn every_solver_under_every_turbulence_model_allocates_nothing_after_warm_up() {
                 "{solver} + {model}: {n} allocations in {counted} steps after warm-up"
             );
         }
+    }
+}
+
+/// The Barnes-Hut tree code (the default summation from 4 096 vortex particles on) reuses
+/// its tree and target buffers: the full sum and MCVSPH with every particle a sample, both
+/// summed by the tree.
+#[test]
+fn the_tree_summation_allocates_nothing_after_warm_up() {
+    let tree = || {
+        let mut p = serde_json::Map::new();
+        p.insert("summation".into(), serde_json::json!({"method": "tree"}));
+        p
+    };
+    let mut mcvsph = tree();
+    mcvsph.insert("sampling".into(), serde_json::json!({"fraction": 1.0}));
+    for (model, params) in [("full_biot_savart", tree()), ("mcvsph", mcvsph)] {
+        let n = allocations_with_params("dfsph", model, params, 6, 6);
+        assert_eq!(n, 0, "dfsph + {model} (tree): {n} allocations in 6 steps after warm-up");
     }
 }

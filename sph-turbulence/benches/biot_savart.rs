@@ -1,11 +1,16 @@
 //! The direct Biot-Savart sum, MCVSPH's hot loop, in interactions (target-vortex pairs) per
 //! second. The sizes are the benchmark dam break of `docs/architecture.md` (59 319
 //! particles) at 1 % and 4 % samples.
+//!
+//! The group `biot_savart_tree` compares the direct sum with the Barnes-Hut tree code at its
+//! defaults: 600, 2 400 and 6 000 vortices at 60 000 targets (MCVSPH's 1 %, 4 % and 10 %),
+//! and N vortices at N targets for
+//! N = 10 000 and 60 000 (the full Biot-Savart baseline, every particle a vortex).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rand::{RngExt, SeedableRng};
 use sph_core::{Real, Vec3};
-use sph_turbulence::{BiotSavartSummation, DirectSummation, VortexParticles};
+use sph_turbulence::{BarnesHutSummation, BiotSavartSummation, DirectSummation, VortexParticles};
 use std::hint::black_box;
 
 fn bench_direct(c: &mut Criterion) {
@@ -41,5 +46,58 @@ fn bench_direct(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_direct);
+/// `count` points uniform in a cube of 0.8 m.
+fn random_points(rng: &mut rand_pcg::Pcg64, count: usize) -> Vec<Vec3> {
+    (0..count)
+        .map(|_| {
+            Vec3::new(
+                rng.random::<Real>() * 0.8,
+                rng.random::<Real>() * 0.8,
+                rng.random::<Real>() * 0.8,
+            )
+        })
+        .collect()
+}
+
+fn bench_tree(c: &mut Criterion) {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(2);
+    let mut group = c.benchmark_group("biot_savart_tree");
+    group.sample_size(10);
+    for (vortex_count, target_count) in [
+        (600usize, 60_000usize),
+        (2_400, 60_000),
+        (6_000, 60_000),
+        (10_000, 10_000),
+        (60_000, 60_000),
+    ] {
+        let targets = random_points(&mut rng, target_count);
+        let mut vortices = VortexParticles::new();
+        for k in 0..vortex_count {
+            // At the targets: a random subset, or every one.
+            let i = if vortex_count == target_count {
+                k
+            } else {
+                rng.random_range(0..target_count)
+            };
+            let s = Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
+            vortices.push(targets[i], s * 1e-6);
+        }
+        let mut out = vec![Vec3::zeros(); target_count];
+        group.throughput(Throughput::Elements((target_count * vortex_count) as u64));
+        let mut summations: [Box<dyn BiotSavartSummation>; 2] =
+            [Box::new(DirectSummation), Box::new(BarnesHutSummation::default())];
+        for summation in &mut summations {
+            let name = format!("{}/{vortex_count}_vortices_x_{target_count}_targets", summation.name());
+            group.bench_function(name, |b| {
+                b.iter(|| {
+                    summation.velocities(black_box(&vortices), black_box(&targets), 0.02, &mut out);
+                    black_box(&out);
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_direct, bench_tree);
 criterion_main!(benches);

@@ -12,11 +12,13 @@
 //! {"type": "full_biot_savart",
 //!  "correction": {"volume_coefficient": 0.05, "core_radius_m": null, "stage": "after_projection",
 //!                 "sign": "physical", "limiter": false},
-//!  "loss": "within_step"}
+//!  "loss": "within_step",
+//!  "summation": {"method": "auto", "opening_angle": 0.7, "leaf_size": 32, "tree_from_vortices": 4096}}
 //! ```
 
 use crate::biot_savart::{BiotSavartSummation, DirectSummation, VortexVolume};
 use crate::correction_params::{LossReading, VortexCorrectionParams, validate_correction};
+use crate::summation_params::SummationParams;
 use crate::vortex_method::VortexCorrector;
 use serde::{Deserialize, Serialize};
 use sph_core::{
@@ -37,6 +39,10 @@ pub struct FullBiotSavartParams {
     /// How the vorticity loss of Alg. 1 is read (JSON key `loss`). Default
     /// [`WithinStep`](LossReading::WithinStep), as for MCVSPH.
     pub loss: LossReading,
+    /// The JSON block `summation`: how Eq. (26) is summed. Default `auto`: the exact sum
+    /// below 4 096 fluid particles, the Barnes-Hut tree code (within about 1 % of it) from
+    /// there on ([`SummationParams`]); `{"method": "direct"}` is the paper's exact baseline.
+    pub summation: SummationParams,
 }
 
 impl FullBiotSavartParams {
@@ -44,6 +50,7 @@ impl FullBiotSavartParams {
     /// (`{path}.correction.volume_coefficient`, `{path}.loss`, ...) and the allowed
     /// range.
     pub fn validate(&self, path: &str) -> Result<(), SimError> {
+        self.summation.validate(&format!("{path}.{}", SummationParams::KEY))?;
         validate_correction(&self.correction, self.loss, path)
     }
 }
@@ -70,12 +77,17 @@ impl FullBiotSavartModel {
     /// The registry name.
     pub const NAME: &'static str = "full_biot_savart";
 
-    /// The model with the direct summation; fails on parameters out of range.
+    /// The model with the summation of its `summation` block; fails on parameters out of
+    /// range.
     pub fn new(params: FullBiotSavartParams) -> Result<Self, SimError> {
-        Self::with_summation(params, Box::new(DirectSummation))
+        let summation = params
+            .summation
+            .build(&format!("{}.{}", Self::NAME, SummationParams::KEY))?;
+        Self::with_summation(params, summation)
     }
 
-    /// The model with another Biot-Savart summation (a tree code makes it affordable).
+    /// The model with another Biot-Savart summation (one of a downstream crate, say); the
+    /// `summation` block is then not used.
     pub fn with_summation(
         params: FullBiotSavartParams,
         summation: Box<dyn BiotSavartSummation>,
@@ -205,7 +217,13 @@ mod tests {
                     "sign": "physical",
                     "limiter": false
                 },
-                "loss": "within_step"
+                "loss": "within_step",
+                "summation": {
+                    "method": "auto",
+                    "opening_angle": 0.7 as Real,
+                    "leaf_size": 32,
+                    "tree_from_vortices": 4096
+                }
             })
         );
         assert_eq!(serde_json::from_value::<FullBiotSavartParams>(json).unwrap(), p);

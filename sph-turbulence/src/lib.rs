@@ -13,8 +13,10 @@
 //! The pieces MCVSPH is built from are public, so that they can be tested and replaced:
 //! the vorticity loss of Alg. 1 ([`VorticityLoss`], shared with VRSPH), the pre-sampled
 //! subset ([`VortexSampleSet`]), and the Monte Carlo Biot-Savart velocity
-//! ([`MonteCarloBiotSavart`]) whose summation is a trait ([`BiotSavartSummation`], with the
-//! direct sum [`DirectSummation`] now and room for a tree code).
+//! ([`MonteCarloBiotSavart`]) whose summation is a trait ([`BiotSavartSummation`]: the
+//! direct sum [`DirectSummation`], the Barnes-Hut tree code [`BarnesHutSummation`], and
+//! [`AutoSummation`], which picks one by the vortex count; the block `summation`,
+//! [`SummationParams`]).
 //!
 //! The parameters the vortex-correction models share have one definition and one
 //! validation: the block `correction` ([`VortexCorrectionParams`]: `c`, core radius, stage,
@@ -39,6 +41,8 @@ pub mod loss_reading;
 pub mod mcvsph;
 pub mod micropolar;
 pub mod sampling;
+pub mod summation_params;
+pub mod tree_summation;
 mod validation;
 mod vortex_method;
 pub mod vorticity_loss;
@@ -54,6 +58,8 @@ pub use loss_reading::{CARRIED_VORTICITY_FIELD, CARRIED_VORTICITY_VALID_FIELD, L
 pub use mcvsph::{McvsphModel, McvsphParams};
 pub use micropolar::{MICRO_ROTATION_FIELD, MicropolarCoefficients, MicropolarModel, MicropolarParams};
 pub use sampling::{VORTEX_SAMPLE_FIELD, VortexSampleSet, VortexSamplingParams};
+pub use summation_params::{AutoSummation, SummationMethod, SummationParams};
+pub use tree_summation::BarnesHutSummation;
 pub use vorticity_loss::{VORTICITY_LOSS_FIELD, VorticityLoss};
 pub use vrsph::{STREAM_FUNCTION_FIELD, VorticityRefinementModel, VorticityRefinementParams};
 

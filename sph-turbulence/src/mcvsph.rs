@@ -18,12 +18,14 @@
 //!  "sampling": {"fraction": 0.01, "samples": null, "seed": null},
 //!  "correction": {"volume_coefficient": 0.05, "core_radius_m": null, "stage": "after_projection",
 //!                 "sign": "physical", "limiter": false},
-//!  "loss": "within_step"}
+//!  "loss": "within_step",
+//!  "summation": {"method": "auto", "opening_angle": 0.7, "leaf_size": 32, "tree_from_vortices": 4096}}
 //! ```
 
 use crate::biot_savart::{BiotSavartSummation, DirectSummation, VortexVolume};
 use crate::correction_params::{LossReading, VortexCorrectionParams, validate_correction};
 use crate::sampling::{VortexSampleSet, VortexSamplingParams};
+use crate::summation_params::SummationParams;
 use crate::vortex_method::VortexCorrector;
 use serde::{Deserialize, Serialize};
 use sph_core::{
@@ -47,6 +49,10 @@ pub struct McvsphParams {
     /// How the vorticity loss is read (JSON key `loss`). Default
     /// [`WithinStep`](LossReading::WithinStep), `omega_next - curl(u_bar)`, as Alg. 1 reads.
     pub loss: LossReading,
+    /// The JSON block `summation`: how Eq. (26) is summed. Default `auto`: the direct sum
+    /// below 4 096 vortex particles (1 % of 410 000 fluid particles), the Barnes-Hut tree
+    /// code from there on ([`SummationParams`]).
+    pub summation: SummationParams,
 }
 
 impl McvsphParams {
@@ -56,6 +62,7 @@ impl McvsphParams {
     pub fn validate(&self, path: &str) -> Result<(), SimError> {
         self.sampling
             .validate(&format!("{path}.{}", VortexSamplingParams::KEY))?;
+        self.summation.validate(&format!("{path}.{}", SummationParams::KEY))?;
         validate_correction(&self.correction, self.loss, path)
     }
 }
@@ -82,12 +89,17 @@ impl McvsphModel {
     /// The registry name.
     pub const NAME: &'static str = "mcvsph";
 
-    /// The model with the direct summation; fails on parameters out of range.
+    /// The model with the summation of its `summation` block; fails on parameters out of
+    /// range.
     pub fn new(params: McvsphParams) -> Result<Self, SimError> {
-        Self::with_summation(params, Box::new(DirectSummation))
+        let summation = params
+            .summation
+            .build(&format!("{}.{}", Self::NAME, SummationParams::KEY))?;
+        Self::with_summation(params, summation)
     }
 
-    /// The model with another Biot-Savart summation (a tree code, say).
+    /// The model with another Biot-Savart summation (one of a downstream crate, say); the
+    /// `summation` block is then not used.
     pub fn with_summation(params: McvsphParams, summation: Box<dyn BiotSavartSummation>) -> Result<Self, SimError> {
         params.validate(Self::NAME)?;
         let reading = params.loss;
@@ -276,7 +288,13 @@ mod tests {
                     "sign": "physical",
                     "limiter": false
                 },
-                "loss": "within_step"
+                "loss": "within_step",
+                "summation": {
+                    "method": "auto",
+                    "opening_angle": 0.7 as Real,
+                    "leaf_size": 32,
+                    "tree_from_vortices": 4096
+                }
             })
         );
         assert_eq!(

@@ -348,6 +348,7 @@ fn the_lagrangian_reading_carries_the_prediction_and_the_restored_vorticity_into
                     ..Default::default()
                 },
                 loss: LossReading::Lagrangian,
+                ..Default::default()
             })
             .unwrap(),
         ),
