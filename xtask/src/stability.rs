@@ -101,9 +101,9 @@ type ContainerBox = ([Real; 3], [Real; 3], [[bool; 2]; 3]);
 
 /// The closed faces of the scene's box containers, and which fluid particles went through
 /// one: beyond a closed face by more than a particle radius while within the face's extent
-/// along the other two axes (below the rim of an open-topped tank), and not having left the
-/// container over an open face since they were last inside it. A splash that flies over the
-/// rim and lands outside is not a particle through a wall.
+/// along the other two axes (below the rim of an open-topped tank), and not having passed an
+/// open face's plane (above the rim) since they were last inside. A splash that flies over
+/// the rim, or grazes it, and lands outside is not a particle through a wall.
 struct Walls {
     boxes: Vec<ContainerBox>,
     tolerance: Real,
@@ -146,17 +146,21 @@ impl Walls {
             let mut over_open = false;
             let mut beyond_closed = false;
             for (min, max, open) in &self.boxes {
-                let within = |k: usize| p[k] >= min[k] - t && p[k] <= max[k] + t;
+                // Beyond side `side` of axis `k`: past the plane of an open face, or farther
+                // than a particle radius past a closed one (whose particles lie on it).
+                let beyond = |k: usize, side: usize| {
+                    let slack = if open[k][side] { 0.0 } else { t };
+                    if side == 0 { p[k] < min[k] - slack } else { p[k] > max[k] + slack }
+                };
                 for k in 0..3 {
-                    let sides = [p[k] < min[k] - t, p[k] > max[k] + t];
                     for side in 0..2 {
-                        if !sides[side] {
+                        if !beyond(k, side) {
                             continue;
                         }
                         inside_all = false;
                         if open[k][side] {
                             over_open = true;
-                        } else if (0..3).filter(|&j| j != k).all(within) {
+                        } else if (0..3).filter(|&j| j != k).all(|j| !beyond(j, 0) && !beyond(j, 1)) {
                             beyond_closed = true;
                         }
                     }
@@ -386,5 +390,11 @@ mod tests {
         assert_eq!(walls.through(sim), 1);
         sim.fluid.positions[1] = Vec3::new(0.5 * max[0], min[1] - 3.0 * r, mid_z);
         assert_eq!(walls.through(sim), 2);
+        // Particle 2 grazes the rim (centre above the wall's top, within a radius of it)
+        // on its way out, and falls outside: not through the wall.
+        sim.fluid.positions[2] = Vec3::new(max[0] + 2.0 * r, max[1] + 0.5 * r, mid_z);
+        assert_eq!(walls.through(sim), 2);
+        sim.fluid.positions[2] = Vec3::new(max[0] + 3.0 * r, 0.5 * max[1], mid_z);
+        assert_eq!(walls.through(sim), 2, "grazed the rim, then fell outside");
     }
 }
