@@ -26,10 +26,11 @@ pub struct StabilityArgs {
     /// Simulated seconds per run.
     #[arg(long, default_value_t = 2.0)]
     duration: f64,
-    /// Simulated seconds of the runs with `full_biot_savart`, whose sum is quadratic in the
-    /// particle count: with WCSPH (about 30 000 steps per simulated second on `dam-break`)
-    /// its 2 s would take about ten hours on two cores.
-    #[arg(long, default_value_t = 0.25)]
+    /// Simulated seconds of the runs with `full_biot_savart` (at most `--duration`). Its
+    /// default summation is the tree code from 4 096 particles on; with
+    /// `{"method": "direct"}`, quadratic in the particle count, 2 s of WCSPH on `dam-break`
+    /// (about 30 000 steps per simulated second) would take about ten hours on two cores.
+    #[arg(long, default_value_t = 2.0)]
     full_biot_savart_duration: f64,
     /// Fluid particles of the reduced `propeller`.
     #[arg(long, default_value_t = 10_000)]
@@ -321,8 +322,7 @@ fn run_table(args: &StabilityArgs) -> Result<bool, SceneError> {
     }
     let mut md = String::from(
         "# Stability: every pressure solver under every turbulence model\n\n\
-         2 simulated seconds of `dam-break` and of `propeller` at reduced size (0.25 s with `full_biot_savart`, \
-         whose sum is quadratic); `through walls` is the most \
+         2 simulated seconds of `dam-break` and of `propeller` at reduced size; `through walls` is the most \
          fluid particles found beyond a container's closed face (by more than a particle radius, within the \
          face's extent, not having left over an open face such as an open top's rim; checked every step) or \
          inside a solid (checked every 10 steps); `E_max / E_0` the largest total energy over the initial one (checked \
