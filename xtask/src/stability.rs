@@ -151,7 +151,11 @@ impl Walls {
                 // than a particle radius past a closed one (whose particles lie on it).
                 let beyond = |k: usize, side: usize| {
                     let slack = if open[k][side] { 0.0 } else { t };
-                    if side == 0 { p[k] < min[k] - slack } else { p[k] > max[k] + slack }
+                    if side == 0 {
+                        p[k] < min[k] - slack
+                    } else {
+                        p[k] > max[k] + slack
+                    }
                 };
                 for k in 0..3 {
                     for side in 0..2 {
