@@ -35,6 +35,10 @@ pub struct StabilityArgs {
     /// Fluid particles of the reduced `propeller`.
     #[arg(long, default_value_t = 10_000)]
     propeller_particles: usize,
+    /// Fluid particles of `dam-break` (0: its default 12 800). WCSPH's acoustic limit makes
+    /// its 2 s the table's longest runs (about 60 000 steps at the default size).
+    #[arg(long, default_value_t = 0)]
+    dam_break_particles: usize,
     /// Scenes (comma-separated, from `dam-break` and `propeller`).
     #[arg(long, default_value = "dam-break,propeller", value_delimiter = ',')]
     scenes: Vec<String>,
@@ -197,6 +201,9 @@ fn scene_for(name: &str, args: &StabilityArgs, pressure: &str, model: &str) -> R
     let entry = builtin(name).ok_or_else(|| SceneError::invalid("--scenes", name, "dam-break or propeller"))?;
     let mut scene = match name {
         "propeller" => entry.scene_with_fluid_particles(args.propeller_particles, "--propeller-particles")?,
+        "dam-break" if args.dam_break_particles > 0 => {
+            entry.scene_with_fluid_particles(args.dam_break_particles, "--dam-break-particles")?
+        }
         "dam-break" => entry.scene(),
         _ => return Err(SceneError::invalid("--scenes", name, "dam-break or propeller")),
     };
