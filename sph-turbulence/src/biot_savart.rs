@@ -58,6 +58,21 @@ pub struct VortexArrays<'a> {
     pub sz: &'a [Real],
 }
 
+impl VortexArrays<'_> {
+    /// The entries `lo..hi` (a tree leaf's range of its sorted vortices).
+    #[inline(always)]
+    pub fn range(&self, lo: usize, hi: usize) -> Self {
+        VortexArrays {
+            x: &self.x[lo..hi],
+            y: &self.y[lo..hi],
+            z: &self.z[lo..hi],
+            sx: &self.sx[lo..hi],
+            sy: &self.sy[lo..hi],
+            sz: &self.sz[lo..hi],
+        }
+    }
+}
+
 impl VortexParticles {
     /// No vortex particle.
     pub fn new() -> Self {

@@ -21,6 +21,7 @@
 //!
 //! Each is `O(1)` per node. Moments are accumulated in f64 and stored as [`Real`].
 
+use crate::biot_savart::VortexArrays;
 use sph_core::Real;
 
 /// The moments of a node's vortices about its expansion centre.
@@ -69,32 +70,6 @@ impl Moments {
             s: s.map(|v| v as Real),
             d: d.map(|r| r.map(|v| v as Real)),
             q: q.map(|r| r.map(|v| v as Real)),
-        }
-    }
-}
-
-/// Vortex particles in structure-of-arrays form, borrowed (a leaf's range of the sorted arrays).
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Soa<'a> {
-    pub x: &'a [Real],
-    pub y: &'a [Real],
-    pub z: &'a [Real],
-    pub sx: &'a [Real],
-    pub sy: &'a [Real],
-    pub sz: &'a [Real],
-}
-
-impl Soa<'_> {
-    /// The entries `lo..hi`.
-    #[inline(always)]
-    pub fn range(&self, lo: usize, hi: usize) -> Self {
-        Soa {
-            x: &self.x[lo..hi],
-            y: &self.y[lo..hi],
-            z: &self.z[lo..hi],
-            sx: &self.sx[lo..hi],
-            sy: &self.sy[lo..hi],
-            sz: &self.sz[lo..hi],
         }
     }
 }
@@ -182,7 +157,7 @@ pub(crate) fn far_field_group<const QUADRUPOLE: bool>(
 /// a vortex at exactly the target contributing nothing. Vortices in order, lanes in
 /// parallel (straight-line vector arithmetic, no branch).
 #[inline(always)]
-pub(crate) fn near_field_group(v: Soa<'_>, t: &Lanes, eps2: Real, u: &mut Lanes) {
+pub(crate) fn near_field_group(v: VortexArrays<'_>, t: &Lanes, eps2: Real, u: &mut Lanes) {
     let vortices = v.x.iter().zip(v.y).zip(v.z).zip(v.sx).zip(v.sy).zip(v.sz);
     for (((((&x, &y), &z), &sx), &sy), &sz) in vortices {
         for l in 0..GROUP {
@@ -303,7 +278,7 @@ mod tests {
         let x = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0];
         let zeros = [0.0; 10];
         let ones = [1.0; 10];
-        let v = Soa {
+        let v = VortexArrays {
             x: &x,
             y: &zeros,
             z: &zeros,

@@ -15,7 +15,7 @@
 //! node has at least two children), so no allocation happens for a set of the same or
 //! smaller size after the first build.
 
-use super::expansion::{Moments, Soa};
+use super::expansion::Moments;
 use crate::biot_savart::{VortexArrays, VortexParticles};
 use sph_core::Real;
 
@@ -106,8 +106,8 @@ impl Octree {
     }
 
     /// The vortices in tree order.
-    pub fn sorted(&self) -> Soa<'_> {
-        Soa {
+    pub fn sorted(&self) -> VortexArrays<'_> {
+        VortexArrays {
             x: &self.x,
             y: &self.y,
             z: &self.z,
