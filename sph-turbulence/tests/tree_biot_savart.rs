@@ -334,7 +334,7 @@ fn bad_parameters_are_refused_naming_the_field() {
 /// Not a check: the tables behind the defaults (`cargo test --release -p sph-turbulence
 /// --test tree_biot_savart -- --ignored --nocapture`).
 #[test]
-#[ignore]
+#[ignore = "a measurement, not a check: prints the error and time tables behind the tree's defaults (run with -- --ignored --nocapture)"]
 fn measure_error_and_time() {
     let sets: Vec<(&str, VortexParticles, Real)> = vec![
         ("uniform 20k", uniform_set(20_000, 21), 0.03),
@@ -370,7 +370,7 @@ fn measure_error_and_time() {
 /// Not a check: time and error at the benchmark's sizes (vortices a random subset of the
 /// targets, as in MCVSPH and the full Biot-Savart baseline).
 #[test]
-#[ignore]
+#[ignore = "a measurement, not a check: prints error and time at the benchmark's sizes (run with -- --ignored --nocapture)"]
 fn measure_benchmark_sizes() {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(1);
     for (vortex_count, target_count) in [(600usize, 60_000usize), (10_000, 10_000), (60_000, 60_000)] {
