@@ -168,19 +168,25 @@ pub fn gradient(
 /// reads up to 30 % low (the lattice's fourth moments are not isotropic), and the `0.01 h^2`
 /// regularisation keeps a few percent of bias under refinement.
 pub fn laplacian(fluid: &Fluid, nb: &Neighborhood, field: &[Vec3], support_radius_m: Real, out: &mut [Vec3]) {
+    out.par_iter_mut().enumerate().for_each(|(i, o)| {
+        *o = laplacian_at(i, fluid, nb, field, support_radius_m);
+    });
+}
+
+/// The Laplacian of [`laplacian`] at one particle.
+#[inline]
+pub fn laplacian_at(i: usize, fluid: &Fluid, nb: &Neighborhood, field: &[Vec3], support_radius_m: Real) -> Vec3 {
     let vol = &fluid.volumes;
     let x = &fluid.positions;
     let eps2 = 0.01 * support_radius_m * support_radius_m;
-    out.par_iter_mut().enumerate().for_each(|(i, o)| {
-        let mut s = Vec3::zeros();
-        for k in nb.fluid.range(i) {
-            let j = nb.fluid.indices[k] as usize;
-            let xij = x[i] - x[j];
-            let aij = field[i] - field[j];
-            s += nb.fluid.gradients[k] * (vol[j] * aij.dot(&xij) / (xij.norm_squared() + eps2));
-        }
-        *o = s * LAPLACIAN_FACTOR;
-    });
+    let mut s = Vec3::zeros();
+    for k in nb.fluid.range(i) {
+        let j = nb.fluid.indices[k] as usize;
+        let xij = x[i] - x[j];
+        let aij = field[i] - field[j];
+        s += nb.fluid.gradients[k] * (vol[j] * aij.dot(&xij) / (xij.norm_squared() + eps2));
+    }
+    s * LAPLACIAN_FACTOR
 }
 
 /// `2 (D + 2)` with D = 3, the factor of Eq. (8).

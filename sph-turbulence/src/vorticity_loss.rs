@@ -15,7 +15,7 @@
 //! whose Biot-Savart field drifted the water (`docs/methods.md` section 10.1). Every operator
 //! is sph-core's (the curl in its `+curl` sign convention).
 
-use sph_core::operators::{BoundaryField, curl, gradient, laplacian};
+use sph_core::operators::{BoundaryField, curl, laplacian_at};
 use sph_core::{Boundary, CubicSpline, Fluid, Mat3, Neighborhood, Real, StepContext, Vec3};
 
 use rayon::prelude::*;
@@ -27,10 +27,8 @@ pub const VORTICITY_LOSS_FIELD: &str = "vorticity_loss";
 /// particle count).
 #[derive(Clone, Debug, Default)]
 pub struct VorticityLoss {
-    u_bar: Vec<Vec3>,
     omega_n: Vec<Vec3>,
     grad_u_bar: Vec<Mat3>,
-    lap_omega: Vec<Vec3>,
     curl_u_bar: Vec<Vec3>,
     omega_next: Vec<Vec3>,
     loss: Vec<Vec3>,
@@ -72,39 +70,62 @@ impl VorticityLoss {
         viscosity_m2_s: Real,
     ) -> &[Vec3] {
         let n = fluid.len();
-        self.u_bar.resize(n, Vec3::zeros());
         self.omega_n.resize(n, Vec3::zeros());
         self.grad_u_bar.resize(n, Mat3::zeros());
-        self.lap_omega.resize(n, Vec3::zeros());
         self.curl_u_bar.resize(n, Vec3::zeros());
         self.omega_next.resize(n, Vec3::zeros());
         self.loss.resize(n, Vec3::zeros());
+        let (u, a) = (velocities, accelerations);
+        let walls = BoundaryField::velocities(boundary);
 
-        self.u_bar
+        // Pass 1 over the pairs: curl(u(n)) and grad(u_bar) with the walls, curl(a) without
+        // them (see the module docs), and curl(u_bar) = curl(u(n)) + dt curl(a). Each sum is
+        // the one sph-core's `curl` and `gradient` take, term for term and in the same order,
+        // so the result has their bits; one pass instead of three (the pair lists are the
+        // step's largest memory stream).
+        let vol = &fluid.volumes;
+        self.omega_n
             .par_iter_mut()
-            .zip(velocities.par_iter().zip(accelerations.par_iter()))
-            .for_each(|(ub, (v, a))| *ub = v + a * dt);
-        let walls = Some(BoundaryField::velocities(boundary));
-        curl(fluid, nb, velocities, walls, &mut self.omega_n);
-        gradient(fluid, nb, &self.u_bar, walls, &mut self.grad_u_bar);
-        // curl(u_bar) = curl(u(n)) + dt curl(a), the acceleration's curl without wall terms
-        // (see the module docs): a fluid at rest under gravity, or in rigid motion, loses
-        // nothing.
-        curl(fluid, nb, accelerations, None, &mut self.curl_u_bar);
-        self.curl_u_bar
-            .par_iter_mut()
-            .zip(self.omega_n.par_iter())
-            .for_each(|(c, w)| *c = w + *c * dt);
-        laplacian(fluid, nb, &self.omega_n, kernel.support_radius(), &mut self.lap_omega);
+            .zip(self.grad_u_bar.par_iter_mut().zip(self.curl_u_bar.par_iter_mut()))
+            .enumerate()
+            .for_each(|(i, (omega, (grad, curl_bar)))| {
+                let (ui, ai) = (u[i], a[i]);
+                let ub_i = ui + ai * dt;
+                let (mut w, mut g, mut ca) = (Vec3::zeros(), Mat3::zeros(), Vec3::zeros());
+                for k in nb.fluid.range(i) {
+                    let j = nb.fluid.indices[k] as usize;
+                    let grad_w = &nb.fluid.gradients[k];
+                    let ub_j = u[j] + a[j] * dt;
+                    w += (ui - u[j]).cross(grad_w) * vol[j];
+                    g += (ub_j - ub_i) * grad_w.transpose() * vol[j];
+                    ca += (ai - a[j]).cross(grad_w) * vol[j];
+                }
+                for k in nb.boundary.range(i) {
+                    let b = nb.boundary.indices[k] as usize;
+                    let grad_w = &nb.boundary.gradients[k];
+                    let tv = walls.tangential_volume(b);
+                    w += (ui - walls.values[b]).cross(grad_w) * tv;
+                    g += (walls.values[b] - ub_i) * grad_w.transpose() * tv;
+                }
+                *omega = w;
+                *grad = g;
+                *curl_bar = w + ca * dt;
+            });
 
-        let (omega, grad, lap) = (&self.omega_n, &self.grad_u_bar, &self.lap_omega);
-        self.omega_next.par_iter_mut().enumerate().for_each(|(i, next)| {
-            *next = omega[i] + (grad[i] * omega[i] + lap[i] * viscosity_m2_s) * dt;
-        });
-        self.loss
+        // Pass 2: lap(omega_n) (sph-core's `laplacian_at`), and with it, per particle,
+        // omega_next = omega_n + dt ((grad u_bar) omega_n + nu lap omega_n) and the loss
+        // omega_next - curl(u_bar).
+        let (omega, grad, curl_bar) = (&self.omega_n, &self.grad_u_bar, &self.curl_u_bar);
+        let h = kernel.support_radius();
+        self.omega_next
             .par_iter_mut()
-            .zip(self.omega_next.par_iter().zip(self.curl_u_bar.par_iter()))
-            .for_each(|(l, (next, c))| *l = next - c);
+            .zip(self.loss.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (next, l))| {
+                let lap = laplacian_at(i, fluid, nb, omega, h);
+                *next = omega[i] + (grad[i] * omega[i] + lap * viscosity_m2_s) * dt;
+                *l = *next - curl_bar[i];
+            });
         &self.loss
     }
 
@@ -283,6 +304,51 @@ mod tests {
                 vl.curl_u_bar[i]
             );
         }
+    }
+
+    /// The fused passes give the bits of the separate operators (curl, gradient and
+    /// Laplacian of sph-core, combined as Eqs. (18) to (22) say), on a field with no symmetry
+    /// beside a moving wall.
+    #[test]
+    fn fused_passes_equal_the_separate_operators_bit_for_bit() {
+        use sph_core::operators::{gradient, laplacian};
+        let (f, mut boundary, nb, kernel) = over_a_plate(0.01);
+        for (k, vb) in boundary.velocities.iter_mut().enumerate() {
+            *vb = Vec3::new(0.2, 0.05 * (k % 3) as Real, -0.1);
+        }
+        let v: Vec<Vec3> = (0..f.len())
+            .map(|i| {
+                let t = i as Real;
+                Vec3::new((0.9 * t).sin(), (0.4 * t).cos(), (1.3 * t).sin() * 0.7)
+            })
+            .collect();
+        let a: Vec<Vec3> = v.iter().map(|u| Vec3::new(-2.0 * u.z, u.x, 0.5 * u.y) * 3.0).collect();
+        let (dt, nu): (Real, Real) = (2e-3, 1e-3);
+        let mut vl = VorticityLoss::new();
+        let loss = vl.compute_from(&f, &boundary, &nb, &kernel, &v, &a, dt, nu).to_vec();
+
+        let n = f.len();
+        let walls = Some(BoundaryField::velocities(&boundary));
+        let u_bar: Vec<Vec3> = v.iter().zip(&a).map(|(u, acc)| u + acc * dt).collect();
+        let (mut omega, mut curl_a) = (vec![Vec3::zeros(); n], vec![Vec3::zeros(); n]);
+        let (mut grad, mut lap) = (vec![Mat3::zeros(); n], vec![Vec3::zeros(); n]);
+        curl(&f, &nb, &v, walls, &mut omega);
+        curl(&f, &nb, &a, None, &mut curl_a);
+        gradient(&f, &nb, &u_bar, walls, &mut grad);
+        laplacian(&f, &nb, &omega, kernel.support_radius(), &mut lap);
+        let mut nonzero = 0;
+        for i in 0..n {
+            let next = omega[i] + (grad[i] * omega[i] + lap[i] * nu) * dt;
+            let expected = next - (omega[i] + curl_a[i] * dt);
+            assert_eq!(vl.vorticity()[i], omega[i], "curl(u(n)) at {i}");
+            assert_eq!(vl.predicted_vorticity()[i], next, "omega_next at {i}");
+            assert_eq!(loss[i], expected, "loss at {i}");
+            nonzero += usize::from(expected.norm() > 0.0);
+        }
+        assert!(
+            nonzero > n / 2,
+            "the field must exercise the sums: {nonzero} of {n} nonzero"
+        );
     }
 
     /// Water at rest beside a wall, under a uniform acceleration along it (gravity beside a

@@ -267,6 +267,24 @@ fn results_are_bit_identical_for_one_and_two_threads() {
     assert_eq!(first, one);
 }
 
+/// The AVX2 build (where the CPU has it) and the portable build of the tree give the same
+/// bits: the same source, with no fused multiply-add.
+#[test]
+fn simd_and_portable_builds_give_the_same_bits() {
+    let v = clustered_set(3000, 4, 10);
+    let targets = targets_at_and_around(&v, 2000, 11);
+    for quadrupole in [true, false] {
+        let simd = run(&mut tree(0.7).with_quadrupole(quadrupole), &v, &targets, 0.02);
+        let portable = run(
+            &mut tree(0.7).with_quadrupole(quadrupole).portable(),
+            &v,
+            &targets,
+            0.02,
+        );
+        assert_eq!(simd, portable, "quadrupole {quadrupole}");
+    }
+}
+
 #[test]
 fn no_vortices_give_zeros() {
     let v = VortexParticles::new();

@@ -1,8 +1,9 @@
 //! `cargo xtask`: workspace automation.
 //!
 //! - `cargo xtask bench`: whole-step throughput of every pressure solver and turbulence model
-//!   on `dam-break-cube`, with ratios to DFSPH alone measured in the same run and a profile
-//!   of where the step's time goes.
+//!   on `dam-break-cube` in alternated rounds (medians; ratios to DFSPH taken within a round),
+//!   issue 14's targets, a profile of where the step's time goes and the pair lists' memory
+//!   traffic; `--scaling`: the scaling table to a million particles with peak memory.
 //! - `cargo xtask validate [--fine]`: the validation suite (hydrostatic tank, Martin and Moyce
 //!   dam break, mass, energy, convergence) with every pressure solver; writes
 //!   `target/validation/report.md` with a CSV and a PNG plot per case. With `--turbulence`,

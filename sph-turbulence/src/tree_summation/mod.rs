@@ -14,7 +14,7 @@ use expansion::{GROUP, Lanes, far_field_group, near_field_group};
 use octree::Octree;
 use rayon::prelude::*;
 use sph_core::real::PI;
-use sph_core::{Real, SimError, Vec3};
+use sph_core::{Avx2, Real, SimError, Vec3};
 
 /// Target groups per parallel work item.
 const GROUPS_PER_TASK: usize = 8;
@@ -75,6 +75,8 @@ pub struct BarnesHutSummation {
     target_order: Vec<u64>,
     /// The velocities in the order of `target_order`.
     sorted_out: Vec<Vec3>,
+    /// The AVX2 build's proof, when the CPU has it ([`Avx2::detect`]).
+    simd: Option<Avx2>,
 }
 
 impl BarnesHutSummation {
@@ -111,12 +113,20 @@ impl BarnesHutSummation {
             tree: Octree::default(),
             target_order: Vec::new(),
             sorted_out: Vec::new(),
+            simd: Avx2::detect(),
         })
     }
 
     /// With (`true`, the default) or without the quadrupole term (monopole and dipole only).
     pub fn with_quadrupole(mut self, quadrupole: bool) -> Self {
         self.quadrupole = quadrupole;
+        self
+    }
+
+    /// The portable build of the summation even on a CPU with AVX2 (the same bits; for
+    /// tests and measurements).
+    pub fn portable(mut self) -> Self {
+        self.simd = None;
         self
     }
 
@@ -163,26 +173,59 @@ impl BiotSavartSummation for BarnesHutSummation {
         let tree = &self.tree;
         let eps2 = core_radius_m * core_radius_m;
         let quadrupole = self.quadrupole;
+        let avx2 = self.simd;
         let task = GROUP * GROUPS_PER_TASK;
         self.sorted_out
             .par_chunks_mut(task)
             .zip(self.target_order.par_chunks(task))
             .for_each(|(out, order)| {
-                for (out, order) in out.chunks_mut(GROUP).zip(order.chunks(GROUP)) {
-                    let mut t = Lanes::default();
-                    for l in 0..GROUP {
-                        // A partial group repeats its last target in the spare lanes.
-                        let p = targets[(order[l.min(order.len() - 1)] & 0xffff_ffff) as usize];
-                        (t.x[l], t.y[l], t.z[l]) = (p.x, p.y, p.z);
-                    }
-                    let u = group_velocity(tree, &t, eps2, quadrupole);
-                    for (l, o) in out.iter_mut().enumerate() {
-                        *o = Vec3::new(u.x[l], u.y[l], u.z[l]) * (1.0 / (4.0 * PI));
-                    }
+                #[cfg(target_arch = "x86_64")]
+                if let Some(_proof) = avx2 {
+                    // SAFETY: an `Avx2` exists only when the CPU reports AVX2 (`Avx2::detect`).
+                    unsafe { evaluate_task_avx2(tree, targets, order, out, eps2, quadrupole) };
+                    return;
                 }
+                let _ = avx2;
+                evaluate_task(tree, targets, order, out, eps2, quadrupole);
             });
         for (&key, u) in self.target_order.iter().zip(&self.sorted_out) {
             out[(key & 0xffff_ffff) as usize] = *u;
+        }
+    }
+}
+
+/// [`evaluate_task`] compiled for AVX2: the groups' 8 lanes fill one 256-bit register. The
+/// same source as the portable build, with no fused multiply-add, so the same bits.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn evaluate_task_avx2(
+    tree: &Octree,
+    targets: &[Vec3],
+    order: &[u64],
+    out: &mut [Vec3],
+    eps2: Real,
+    quadrupole: bool,
+) {
+    evaluate_task(tree, targets, order, out, eps2, quadrupole);
+}
+
+/// The velocities (with the `1 / 4 pi`) at the sorted targets `order` of one task, group by
+/// group, into `out`.
+#[inline(always)]
+fn evaluate_task(tree: &Octree, targets: &[Vec3], order: &[u64], out: &mut [Vec3], eps2: Real, quadrupole: bool) {
+    for (out, order) in out.chunks_mut(GROUP).zip(order.chunks(GROUP)) {
+        let mut t = Lanes::default();
+        for l in 0..GROUP {
+            // A partial group repeats its last target in the spare lanes.
+            let p = targets[(order[l.min(order.len() - 1)] & 0xffff_ffff) as usize];
+            (t.x[l], t.y[l], t.z[l]) = (p.x, p.y, p.z);
+        }
+        let u = group_velocity(tree, &t, eps2, quadrupole);
+        for (l, o) in out.iter_mut().enumerate() {
+            *o = Vec3::new(u.x[l], u.y[l], u.z[l]) * (1.0 / (4.0 * PI));
         }
     }
 }
