@@ -179,12 +179,14 @@ pub fn laplacian_at(i: usize, fluid: &Fluid, nb: &Neighborhood, field: &[Vec3], 
     let vol = &fluid.volumes;
     let x = &fluid.positions;
     let eps2 = 0.01 * support_radius_m * support_radius_m;
+    let (xi, ai) = (x[i], field[i]);
     let mut s = Vec3::zeros();
-    for k in nb.fluid.range(i) {
-        let j = nb.fluid.indices[k] as usize;
-        let xij = x[i] - x[j];
-        let aij = field[i] - field[j];
-        s += nb.fluid.gradients[k] * (vol[j] * aij.dot(&xij) / (xij.norm_squared() + eps2));
+    let r = nb.fluid.range(i);
+    for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
+        let j = j as usize;
+        let xij = xi - x[j];
+        let aij = ai - field[j];
+        s += g * (vol[j] * aij.dot(&xij) / (xij.norm_squared() + eps2));
     }
     s * LAPLACIAN_FACTOR
 }

@@ -3,6 +3,7 @@
 //! thread count. Rayon's adaptive `reduce` would change float sums with the number of
 //! threads. Partial sums live on the stack: the reductions allocate nothing.
 
+use crate::real::Vec3;
 use rayon::prelude::*;
 
 /// The smallest chunk of a reduction.
@@ -14,6 +15,34 @@ pub const MAX_REDUCTION_CHUNKS: usize = 256;
 fn chunking(n: usize) -> (usize, usize) {
     let chunk = MIN_REDUCTION_CHUNK.max(n.div_ceil(MAX_REDUCTION_CHUNKS));
     (chunk, n.div_ceil(chunk))
+}
+
+/// `sum_k term(indices[k], &gradients[k])` over one particle's pairs (its slices of a
+/// [`crate::PairList`]'s `indices` and `gradients`) in four interleaved partial sums: pair `k`
+/// goes to sum `k % 4`, the pairs after the last whole group of four to the first, and the
+/// sums combine as `(s0 + s2) + (s1 + s3)`: a fixed order, so the same bits on every machine
+/// and thread count. Four independent additions per step of the loop instead of one chain
+/// hide the latency of the floating-point add, which otherwise bounds a solver's sweep over
+/// the pairs; `zero` is the sum of no term.
+#[inline(always)]
+pub fn pair_sum<T, F>(indices: &[u32], gradients: &[Vec3], zero: T, mut term: F) -> T
+where
+    T: Copy + std::ops::Add<Output = T> + std::ops::AddAssign,
+    F: FnMut(usize, &Vec3) -> T,
+{
+    let mut s = [zero; 4];
+    let mut groups = indices.chunks_exact(4).zip(gradients.chunks_exact(4));
+    for (j, g) in &mut groups {
+        s[0] += term(j[0] as usize, &g[0]);
+        s[1] += term(j[1] as usize, &g[1]);
+        s[2] += term(j[2] as usize, &g[2]);
+        s[3] += term(j[3] as usize, &g[3]);
+    }
+    let whole = indices.len().min(gradients.len()) / 4 * 4;
+    for (&j, g) in indices[whole..].iter().zip(&gradients[whole..]) {
+        s[0] += term(j as usize, g);
+    }
+    (s[0] + s[2]) + (s[1] + s[3])
 }
 
 /// `sum_{i < n} f(i)` in f64, deterministic for any thread count.
@@ -62,6 +91,23 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pair_sum_is_the_sum_in_its_fixed_order() {
+        let terms: Vec<f32> = (0..11).map(|k| 0.1 * k as f32 + 1e-3).collect();
+        let indices: Vec<u32> = (0..11).collect();
+        let gradients = [Vec3::zeros(); 11];
+        for len in 0..terms.len() {
+            let got = pair_sum(&indices[..len], &gradients[..len], 0.0f32, |j, _| terms[j]);
+            let mut s = [0.0f32; 4];
+            for k in 0..len {
+                s[if k < len / 4 * 4 { k % 4 } else { 0 }] += terms[k];
+            }
+            assert_eq!(got, (s[0] + s[2]) + (s[1] + s[3]), "len {len}");
+            let exact: f64 = terms[..len].iter().map(|&t| t as f64).sum();
+            assert!((got as f64 - exact).abs() <= 1e-5 * exact.max(1.0));
+        }
+    }
 
     #[test]
     fn sums_are_identical_for_any_thread_count() {

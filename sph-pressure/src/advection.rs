@@ -2,6 +2,7 @@
 //! implicit solvers: IISPH's and DFSPH's advected density `rho_adv` (docs/methods.md sections 5
 //! and 6) and DFSPH's divergence source.
 
+use sph_core::reduce::pair_sum;
 use sph_core::{Boundary, Neighborhood, Real, Vec3};
 
 /// The velocities and volumes the density rate is taken over.
@@ -39,11 +40,9 @@ impl<'a> DensityRate<'a> {
         let nb = self.neighbors;
         let v = self.velocities;
         let vi = v[i];
-        let mut fluid: Real = 0.0;
         let r = nb.fluid.range(i);
-        for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
-            fluid += (vi - v[j as usize]).dot(g);
-        }
+        let (idx, grad) = (&nb.fluid.indices[r.clone()], &nb.fluid.gradients[r]);
+        let fluid = pair_sum(idx, grad, 0.0, |j, g| (vi - v[j]).dot(g));
         self.rest_volume * fluid + self.boundary_term(i)
     }
 

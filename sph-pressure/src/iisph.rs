@@ -11,7 +11,10 @@
 //!   system `dt^2 (a_ii p_hat_i + sigma_i) = 1 - rho_adv_i`;
 //! - two sweeps per iteration: (a) `s_i = sum_j d_ij p_j = -sum_j (V0 / rho_hat_j^2) p_hat_j ∇W_ij`;
 //!   (b) `sigma_i = sum_j V0 (s_i - d_jj p_hat_j - (s_j - d_ji p_hat_i)) . ∇W_ij + sum_b V_b s_i . ∇W_ib`.
-//!   Neighbours of neighbours enter only through the stored `s_j`: never a triple loop;
+//!   Neighbours of neighbours enter only through the stored `s_j`: never a triple loop; the
+//!   boundary term is `s_i . sum_b V_b ∇W_ib` with the sum taken once per step, so that the
+//!   iteration sweeps the fluid pairs only (each fluid sum in the fixed four-way order of
+//!   `sph_core::reduce::pair_sum`);
 //! - relaxed Jacobi: `p_hat_i <- max((1 - omega) p_hat_i + omega (1 - rho_adv_i - dt^2 sigma_i) / (a_ii dt^2), 0)`
 //!   where `|a_ii dt^2| > 1e-9`, else 0;
 //! - pressure acceleration `a_i = d_ii p_hat_i + s_i
@@ -39,6 +42,7 @@ use crate::iteration::{Relaxation, StopRule, iterate, mean_positive};
 use crate::{PRESSURE_FIELD, validate};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use sph_core::reduce::pair_sum;
 use sph_core::{
     FieldId, Fluid, InitContext, Neighborhood, PressureSolver, Real, SimError, SolveReport, StepContext, Vec3,
 };
@@ -118,6 +122,8 @@ struct IisphScratch {
     grad_sq: Vec<Real>,
     /// `sigma_i` (1/s^2).
     sigma: Vec<Real>,
+    /// `sum_b V_b ∇W_ib` (1/m), so that the iteration's boundary term reads no pair.
+    boundary_sums: Vec<Vec3>,
 }
 
 impl IisphScratch {
@@ -132,6 +138,7 @@ impl IisphScratch {
         self.accel.resize(n, Vec3::zeros());
         self.grad_sq.resize(n, 0.0);
         self.sigma.resize(n, 0.0);
+        self.boundary_sums.resize(n, Vec3::zeros());
     }
 }
 
@@ -169,7 +176,7 @@ impl IisphSolver {
 /// The iteration over the sweeps (a) and (b) of the module docs.
 struct IisphSolve<'a> {
     nb: &'a Neighborhood,
-    boundary_volumes: &'a [Real],
+    boundary_sums: &'a [Vec3],
     rest_volume: Real,
     dt2: Real,
     omega: Real,
@@ -188,7 +195,7 @@ struct IisphSolve<'a> {
 impl Relaxation for IisphSolve<'_> {
     fn evaluate(&mut self) -> f64 {
         let nb = self.nb;
-        let (v0, volb) = (self.rest_volume, self.boundary_volumes);
+        let (v0, bsums) = (self.rest_volume, self.boundary_sums);
         let (inv, d_ii, grad_sq) = (self.inv_rho_hat2, self.d_ii, self.grad_sq);
         // Sweep (a): s_i = sum_j d_ij p_j = -V0 sum_j (p_j / rho_hat_j^2) ∇W_ij, and with it the
         // acceleration of the iterate, d_ii p_i + s_i.
@@ -198,11 +205,9 @@ impl Relaxation for IisphSolve<'_> {
             .zip(self.accel.par_iter_mut())
             .enumerate()
             .for_each(|(i, (s, a))| {
-                let mut sum = Vec3::zeros();
                 let r = nb.fluid.range(i);
-                for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
-                    sum += g * scaled_p[j as usize];
-                }
+                let (idx, grad) = (&nb.fluid.indices[r.clone()], &nb.fluid.gradients[r]);
+                let sum = pair_sum(idx, grad, Vec3::zeros(), |j, g| g * scaled_p[j]);
                 *s = -sum * v0;
                 *a = d_ii[i] * p_hat[i] + *s;
             });
@@ -213,18 +218,12 @@ impl Relaxation for IisphSolve<'_> {
         let (s, accel) = (&*self.s, &*self.accel);
         self.sigma.par_iter_mut().enumerate().for_each(|(i, sigma)| {
             let si = s[i];
-            let mut fluid: Real = 0.0;
             let r = nb.fluid.range(i);
-            for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
-                fluid += (si - accel[j as usize]).dot(g);
-            }
+            let (idx, grad) = (&nb.fluid.indices[r.clone()], &nb.fluid.gradients[r]);
+            let mut fluid = pair_sum(idx, grad, 0.0, |j, g| (si - accel[j]).dot(g));
             fluid += v0 * inv[i] * p_hat[i] * grad_sq[i];
-            let mut solid: Real = 0.0;
-            let r = nb.boundary.range(i);
-            for (&b, g) in nb.boundary.indices[r.clone()].iter().zip(&nb.boundary.gradients[r]) {
-                solid += volb[b as usize] * si.dot(g);
-            }
-            *sigma = v0 * fluid + solid;
+            // sum_b V_b s_i . ∇W_ib = s_i . sum_b V_b ∇W_ib.
+            *sigma = v0 * fluid + si.dot(&bsums[i]);
         });
         let (dt2, a_ii, sigma, rho_adv) = (self.dt2, self.a_ii, &*self.sigma, self.rho_adv);
         mean_positive(p_hat.len(), |i| {
@@ -291,8 +290,9 @@ impl PressureSolver for IisphSolver {
             .zip(sc.a_ii.par_iter_mut())
             .zip(sc.rho_adv.par_iter_mut())
             .zip(sc.grad_sq.par_iter_mut())
+            .zip(sc.boundary_sums.par_iter_mut())
             .enumerate()
-            .for_each(|(i, ((((inv, d), a), adv), gsq))| {
+            .for_each(|(i, (((((inv, d), a), adv), gsq), bsum))| {
                 let rho_hat = rho[i] / rho0;
                 *inv = 1.0 / (rho_hat * rho_hat);
                 let mut sum_fluid = Vec3::zeros();
@@ -307,6 +307,7 @@ impl PressureSolver for IisphSolver {
                     let b = nb.boundary.indices[k] as usize;
                     sum_solid += nb.boundary.gradients[k] * volb[b];
                 }
+                *bsum = sum_solid;
                 let grad_sum = sum_fluid * v0 + sum_solid;
                 *d = -grad_sum * *inv;
                 // sum_j V0 (d_ii - d_ji) . ∇W_ij + sum_b V_b d_ii . ∇W_ib
@@ -331,7 +332,7 @@ impl PressureSolver for IisphSolver {
 
         let mut solve = IisphSolve {
             nb,
-            boundary_volumes: volb,
+            boundary_sums: &sc.boundary_sums,
             rest_volume: v0,
             dt2: dt * dt,
             omega: self.params.relaxation_fraction,

@@ -20,6 +20,23 @@ use sph_core::{Boundary, CubicSpline, Fluid, Mat3, Neighborhood, Real, StepConte
 
 use rayon::prelude::*;
 
+/// The curl held in a velocity gradient `G` (`G_rc = d A_r / d x_c`): `(G_zy - G_yz,
+/// G_xz - G_zx, G_yx - G_xy)`.
+#[inline(always)]
+fn axial(g: &Mat3) -> Vec3 {
+    Vec3::new(g[(2, 1)] - g[(1, 2)], g[(0, 2)] - g[(2, 0)], g[(1, 0)] - g[(0, 1)])
+}
+
+/// `m += d g^T` for a row-major 3x3 `m`.
+#[inline(always)]
+fn add_outer(m: &mut [Real; 9], d: &Vec3, g: &Vec3) {
+    for r in 0..3 {
+        for c in 0..3 {
+            m[3 * r + c] += d[r] * g[c];
+        }
+    }
+}
+
 /// The name of the exported per-particle field holding the loss (1/s).
 pub const VORTICITY_LOSS_FIELD: &str = "vorticity_loss";
 
@@ -78,11 +95,14 @@ impl VorticityLoss {
         let (u, a) = (velocities, accelerations);
         let walls = BoundaryField::velocities(boundary);
 
-        // Pass 1 over the pairs: curl(u(n)) and grad(u_bar) with the walls, curl(a) without
-        // them (see the module docs), and curl(u_bar) = curl(u(n)) + dt curl(a). Each sum is
-        // the one sph-core's `curl` and `gradient` take, term for term and in the same order,
-        // so the result has their bits; one pass instead of three (the pair lists are the
-        // step's largest memory stream).
+        // Pass 1 over the pairs: the velocity gradient of u(n) with the walls and of a without
+        // them, as sph-core's `gradient` sums them (`sum_j V_j (A_j - A_i) (x) grad W_ij`, the
+        // walls' terms with their tangential weights). The curls are their antisymmetric parts
+        // (`curl_at`'s difference form is the same sum: `(A_i - A_j) x g` has the components
+        // `G_zy - G_yz`, `G_xz - G_zx`, `G_yx - G_xy` of `G = (A_j - A_i) g^T`), and
+        // grad(u_bar) with the walls is `G_u + dt (G_a - a_i (x) sum_b w_b V_b grad W_ib)`: the
+        // walls' value of `a` is zero. One pass and two matrices per pair instead of three
+        // operators; the same sums up to round-off (`fused_passes_equal_the_separate_operators`).
         let vol = &fluid.volumes;
         self.omega_n
             .par_iter_mut()
@@ -90,26 +110,30 @@ impl VorticityLoss {
             .enumerate()
             .for_each(|(i, (omega, (grad, curl_bar)))| {
                 let (ui, ai) = (u[i], a[i]);
-                let ub_i = ui + ai * dt;
-                let (mut w, mut g, mut ca) = (Vec3::zeros(), Mat3::zeros(), Vec3::zeros());
-                for k in nb.fluid.range(i) {
-                    let j = nb.fluid.indices[k] as usize;
-                    let grad_w = &nb.fluid.gradients[k];
-                    let ub_j = u[j] + a[j] * dt;
-                    w += (ui - u[j]).cross(grad_w) * vol[j];
-                    g += (ub_j - ub_i) * grad_w.transpose() * vol[j];
-                    ca += (ai - a[j]).cross(grad_w) * vol[j];
+                // Row-major 3x3 sums in plain arrays: the outer products as straight-line
+                // multiply-adds.
+                let (mut gu, mut ga) = ([0.0 as Real; 9], [0.0 as Real; 9]);
+                let r = nb.fluid.range(i);
+                for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
+                    let j = j as usize;
+                    let du = (u[j] - ui) * vol[j];
+                    let da = (a[j] - ai) * vol[j];
+                    add_outer(&mut gu, &du, g);
+                    add_outer(&mut ga, &da, g);
                 }
+                let mut wall_sum = Vec3::zeros();
                 for k in nb.boundary.range(i) {
                     let b = nb.boundary.indices[k] as usize;
-                    let grad_w = &nb.boundary.gradients[k];
+                    let g = &nb.boundary.gradients[k];
                     let tv = walls.tangential_volume(b);
-                    w += (ui - walls.values[b]).cross(grad_w) * tv;
-                    g += (walls.values[b] - ub_i) * grad_w.transpose() * tv;
+                    add_outer(&mut gu, &((walls.values[b] - ui) * tv), g);
+                    wall_sum += g * tv;
                 }
+                let (gu, ga) = (Mat3::from_row_slice(&gu), Mat3::from_row_slice(&ga));
+                let w = axial(&gu);
                 *omega = w;
-                *grad = g;
-                *curl_bar = w + ca * dt;
+                *grad = gu + (ga - ai * wall_sum.transpose()) * dt;
+                *curl_bar = w + axial(&ga) * dt;
             });
 
         // Pass 2: lap(omega_n) (sph-core's `laplacian_at`), and with it, per particle,
@@ -306,11 +330,11 @@ mod tests {
         }
     }
 
-    /// The fused passes give the bits of the separate operators (curl, gradient and
-    /// Laplacian of sph-core, combined as Eqs. (18) to (22) say), on a field with no symmetry
+    /// The fused passes give the separate operators' values (curl, gradient and Laplacian of
+    /// sph-core, combined as Eqs. (18) to (22) say) to round-off, on a field with no symmetry
     /// beside a moving wall.
     #[test]
-    fn fused_passes_equal_the_separate_operators_bit_for_bit() {
+    fn fused_passes_equal_the_separate_operators() {
         use sph_core::operators::{gradient, laplacian};
         let (f, mut boundary, nb, kernel) = over_a_plate(0.01);
         for (k, vb) in boundary.velocities.iter_mut().enumerate() {
@@ -336,14 +360,23 @@ mod tests {
         curl(&f, &nb, &a, None, &mut curl_a);
         gradient(&f, &nb, &u_bar, walls, &mut grad);
         laplacian(&f, &nb, &omega, kernel.support_radius(), &mut lap);
+        let scale = |f: &[Vec3]| f.iter().fold(0.0 as Real, |m, v| m.max(v.norm()));
+        let (s_omega, s_loss) = (scale(&omega), scale(&loss));
         let mut nonzero = 0;
         for i in 0..n {
             let next = omega[i] + (grad[i] * omega[i] + lap[i] * nu) * dt;
             let expected = next - (omega[i] + curl_a[i] * dt);
-            assert_eq!(vl.vorticity()[i], omega[i], "curl(u(n)) at {i}");
-            assert_eq!(vl.predicted_vorticity()[i], next, "omega_next at {i}");
-            assert_eq!(loss[i], expected, "loss at {i}");
-            nonzero += usize::from(expected.norm() > 0.0);
+            assert!(
+                (vl.vorticity()[i] - omega[i]).norm() <= 1e-5 * s_omega,
+                "curl(u(n)) at {i}"
+            );
+            assert!(
+                (vl.predicted_vorticity()[i] - next).norm() <= 1e-5 * s_omega,
+                "omega_next at {i}"
+            );
+            let e = (loss[i] - expected).norm();
+            assert!(e <= 1e-4 * s_loss, "loss at {i}: {:?} vs {expected:?}", loss[i]);
+            nonzero += usize::from(expected.norm() > 1e-3 * s_loss);
         }
         assert!(
             nonzero > n / 2,

@@ -28,7 +28,27 @@
 use crate::advection::DensityRate;
 use crate::iteration::{Relaxation, mean_positive};
 use rayon::prelude::*;
+use sph_core::reduce::pair_sum;
 use sph_core::{Neighborhood, Real, Vec3};
+
+/// Two sums over the same pairs, added lane by lane ([`pair_sum`] of both at once).
+#[derive(Clone, Copy, Debug)]
+struct Pair([Real; 2]);
+
+impl std::ops::Add for Pair {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Pair([self.0[0] + o.0[0], self.0[1] + o.0[1]])
+    }
+}
+
+impl std::ops::AddAssign for Pair {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
 
 /// The geometry of the system: pair lists, Akinci volumes and the rest volume.
 #[derive(Clone, Copy, Debug)]
@@ -49,11 +69,9 @@ impl KappaOperator<'_> {
         let v0 = self.rest_volume;
         out.par_iter_mut().enumerate().for_each(|(i, a)| {
             let ki = kappa[i];
-            let mut fluid = Vec3::zeros();
             let r = nb.fluid.range(i);
-            for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
-                fluid += g * (ki + kappa[j as usize]);
-            }
+            let (idx, grad) = (&nb.fluid.indices[r.clone()], &nb.fluid.gradients[r]);
+            let fluid = pair_sum(idx, grad, Vec3::zeros(), |j, g| g * (ki + kappa[j]));
             *a = -(fluid * v0 + bsums[i] * ki);
         });
     }
@@ -65,11 +83,9 @@ impl KappaOperator<'_> {
         let v0 = self.rest_volume;
         out.par_iter_mut().enumerate().for_each(|(i, o)| {
             let ai = accel[i];
-            let mut fluid: Real = 0.0;
             let r = nb.fluid.range(i);
-            for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
-                fluid += (ai - accel[j as usize]).dot(g);
-            }
+            let (idx, grad) = (&nb.fluid.indices[r.clone()], &nb.fluid.gradients[r]);
+            let fluid = pair_sum(idx, grad, 0.0, |j, g| (ai - accel[j]).dot(g));
             *o = v0 * fluid + ai.dot(&bsums[i]);
         });
     }
@@ -91,7 +107,8 @@ pub(crate) struct DensitySource<'a> {
 
 impl KappaOperator<'_> {
     /// [`KappaOperator::apply`], and in the same pass over the pairs the source of `src` into
-    /// `source` (the sums are those of [`DensityRate::at`], term for term).
+    /// `source` (the sums are those of [`DensityRate::at`], term for term and in the order of
+    /// [`pair_sum`]).
     pub fn apply_measuring_source(
         &self,
         accel: &[Vec3],
@@ -109,14 +126,12 @@ impl KappaOperator<'_> {
             .enumerate()
             .for_each(|(i, (o, s))| {
                 let (ai, vi) = (accel[i], v[i]);
-                let mut fluid: Real = 0.0;
-                let mut fluid_rate: Real = 0.0;
                 let r = nb.fluid.range(i);
-                for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
-                    let j = j as usize;
-                    fluid += (ai - accel[j]).dot(g);
-                    fluid_rate += (vi - v[j]).dot(g);
-                }
+                let (idx, grad) = (&nb.fluid.indices[r.clone()], &nb.fluid.gradients[r]);
+                let [fluid, fluid_rate] = pair_sum(idx, grad, Pair([0.0; 2]), |j, g| {
+                    Pair([(ai - accel[j]).dot(g), (vi - v[j]).dot(g)])
+                })
+                .0;
                 *o = v0 * fluid + ai.dot(&bsums[i]);
                 *s = 1.0 - (rho[i] / rho0 + dt * (v0 * fluid_rate + src.rate.boundary_term(i)));
             });
