@@ -22,14 +22,18 @@ const CHUNK: usize = 256;
 /// CSR neighbour lists with cached kernel values and gradients.
 ///
 /// For particle `i`, the pairs are `offsets[i]..offsets[i + 1]`; pair `k` has neighbour
-/// `indices[k]`, `kernel[k] = W(x_i - x_j)` and `gradients[k] = grad_i W(x_i - x_j)`.
+/// `indices[k]` and `gradients[k] = grad_i W(x_i - x_j)`, and in the boundary list
+/// `kernel[k] = W(x_i - x_j)`.
 #[derive(Clone, Debug, Default)]
 pub struct PairList {
     /// `offsets[i]..offsets[i + 1]` are particle `i`'s pairs; length `n + 1`.
     pub offsets: Vec<u32>,
     /// The neighbour of each pair.
     pub indices: Vec<u32>,
-    /// `W_ij` of each pair.
+    /// `W_ib` of each pair of the boundary list (the Akinci density reads them every step).
+    /// Empty for the fluid list: its `W_ij` enter the step through `kernel_sums` only, and
+    /// the few passes that weight single pairs by `W_ij` (smoothing) evaluate the kernel
+    /// from the distance, which saves 4 bytes per pair (about 120 bytes per fluid particle).
     pub kernel: Vec<Real>,
     /// `grad_i W_ij` of each pair.
     pub gradients: Vec<Vec3>,
@@ -251,14 +255,18 @@ fn build_pairs(
     // hardly changes, the whole count for boundary pairs, which grow steadily as the fluid
     // spreads over the walls (a dam break's grow about threefold), and at least 8 per fluid
     // particle, so they reallocate only a logarithmic number of times in a run, if at all.
+    // Only the boundary list keeps its kernel values (`PairList::kernel`).
+    let store_kernel = !exclude_self;
     if total > out.indices.capacity() {
         let extra = if exclude_self { total / 4 } else { total.max(8 * n) } + 1024;
         out.indices.reserve(total + extra - out.indices.len());
-        out.kernel.reserve(total + extra - out.kernel.len());
+        if store_kernel {
+            out.kernel.reserve(total + extra - out.kernel.len());
+        }
         out.gradients.reserve(total + extra - out.gradients.len());
     }
     out.indices.resize(total, 0);
-    out.kernel.resize(total, 0.0);
+    out.kernel.resize(if store_kernel { total } else { 0 }, 0.0);
     out.gradients.resize(total, Vec3::zeros());
     out.kernel_sums.resize(n, 0.0);
 
@@ -273,6 +281,7 @@ fn build_pairs(
         kernel,
         avx2,
         n,
+        store_kernel,
     };
     job.fill(
         0..n.div_ceil(CHUNK),
@@ -295,10 +304,12 @@ struct FillJob<'a> {
     kernel: &'a CubicSpline,
     avx2: Option<Avx2>,
     n: usize,
+    /// Whether `W` is written per pair (the boundary list) or only summed (the fluid list).
+    store_kernel: bool,
 }
 
 /// The part of the CSR arrays that a range of particle chunks owns: its pairs (`idx`, `w`,
-/// `g`) and its particles' kernel sums.
+/// `g`; `w` empty when the kernel values are not stored) and its particles' kernel sums.
 struct ChunkOutput<'a> {
     idx: &'a mut [u32],
     w: &'a mut [Real],
@@ -316,7 +327,7 @@ impl FillJob<'_> {
             let base = offsets[first] as usize;
             let split = offsets[(mid * CHUNK).min(n)] as usize - base;
             let (i1, i2) = out.idx.split_at_mut(split);
-            let (w1, w2) = out.w.split_at_mut(split);
+            let (w1, w2) = out.w.split_at_mut(if self.store_kernel { split } else { 0 });
             let (g1, g2) = out.g.split_at_mut(split);
             let (s1, s2) = out.sums.split_at_mut((mid * CHUNK).min(n) - first);
             rayon::join(
@@ -348,6 +359,7 @@ impl FillJob<'_> {
         let lo = c * CHUNK;
         let base = offsets[lo] as usize;
         let mut block = DisplacementBlock::default();
+        let mut w_block = [0.0 as Real; KERNEL_BLOCK];
         for i in lo..(lo + CHUNK).min(n) {
             let xi = self.query[i];
             let a0 = offsets[i] as usize - base;
@@ -356,6 +368,9 @@ impl FillJob<'_> {
             let start = self.sources.start[i] as usize;
             idx[a0..b].copy_from_slice(&found[start..start + (b - a0)]);
             let mut a = a0;
+            // The kernel sum in list order, block by block (the same sum whether or not the
+            // values are kept).
+            let mut sum: Real = 0.0;
             while a < b {
                 let len = (b - a).min(KERNEL_BLOCK);
                 for (t, &j) in idx[a..a + len].iter().enumerate() {
@@ -364,13 +379,17 @@ impl FillJob<'_> {
                     block.y[t] = d.y;
                     block.z[t] = d.z;
                 }
+                let w_out = if self.store_kernel {
+                    &mut w[a..a + len]
+                } else {
+                    &mut w_block[..len]
+                };
                 self.kernel
-                    .w_and_grad_block(&block, len, &mut w[a..a + len], &mut g[a..a + len], self.avx2);
+                    .w_and_grad_block(&block, len, w_out, &mut g[a..a + len], self.avx2);
+                for &wk in w_out.iter() {
+                    sum += wk;
+                }
                 a += len;
-            }
-            let mut sum: Real = 0.0;
-            for &wk in &w[a0..b] {
-                sum += wk;
             }
             sums[i - lo] = sum;
         }
@@ -430,16 +449,20 @@ mod tests {
             for k in nb.fluid.range(i) {
                 let j = nb.fluid.indices[k] as usize;
                 let x = fluid[i] - fluid[j];
-                assert_eq!(nb.fluid.kernel[k], kernel.w(&x));
                 assert_eq!(nb.fluid.gradients[k], kernel.grad(&x));
             }
         }
-        // The kernel sums are the lists' sums, in list order, for both lists.
-        for list in [&nb.fluid, &nb.boundary] {
+        // The kernel sums are the lists' sums, in list order, for both lists (the fluid
+        // list's values evaluated here, the boundary list's cached).
+        for (list, points) in [(&nb.fluid, fluid), (&nb.boundary, boundary)] {
             assert_eq!(list.kernel_sums.len(), fluid.len());
             for i in 0..fluid.len() {
                 let mut sum: Real = 0.0;
-                for &w in &list.kernel[list.range(i)] {
+                for k in list.range(i) {
+                    let w = kernel.w(&(fluid[i] - points[list.indices[k] as usize]));
+                    if std::ptr::eq(list, &nb.boundary) {
+                        assert_eq!(list.kernel[k], w);
+                    }
                     sum += w;
                 }
                 assert_eq!(list.kernel_sums[i], sum);
@@ -491,10 +514,8 @@ mod tests {
         // Particle 0 sits at the origin; particle 180 at (2d, 0, 0), exactly h away.
         assert!(!nb.fluid.neighbors(0).contains(&180));
         assert!(nb.fluid.neighbors(0).contains(&90), "(d, 0, 0) is a neighbour");
-        assert_eq!(
-            nb.fluid.kernel[nb.fluid.range(0).start],
-            kernel.w(&(fluid[0] - fluid[nb.fluid.neighbors(0)[0] as usize]))
-        );
+        assert!(nb.fluid.kernel.is_empty(), "the fluid list keeps no kernel values");
+        assert_eq!(nb.boundary.kernel.len(), nb.boundary.num_pairs());
     }
 
     #[test]

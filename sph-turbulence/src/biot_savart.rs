@@ -15,7 +15,7 @@
 
 use rayon::prelude::*;
 use sph_core::real::PI;
-use sph_core::{Avx2, Fluid, Neighborhood, Real, SimError, Vec3};
+use sph_core::{Avx2, CubicSpline, Fluid, Neighborhood, Real, SimError, Vec3};
 
 /// The block width of the direct sum: 8 lanes of f32 fill one AVX2 register. The
 /// accumulation order depends only on this constant, never on the instruction set, so the
@@ -288,15 +288,16 @@ impl VortexVolume {
 
 /// The smoothed vorticity loss of Eq. (28) at particle `k`:
 /// `omega_hat_k = V_k loss_k W(0) + sum_j V_j loss_j W_kj` (fluid neighbours; boundary
-/// particles carry no loss).
+/// particles carry no loss), `W_kj` evaluated from the distance (the fluid pair list keeps
+/// no kernel values).
 #[inline]
-pub fn smoothed_loss_at(k: usize, fluid: &Fluid, nb: &Neighborhood, w_zero: Real, loss: &[Vec3]) -> Vec3 {
+pub fn smoothed_loss_at(k: usize, fluid: &Fluid, nb: &Neighborhood, kernel: &CubicSpline, loss: &[Vec3]) -> Vec3 {
     let m = fluid.particle_mass();
-    let rho = &fluid.densities;
-    let mut s = loss[k] * ((m / rho[k]) * w_zero);
-    for p in nb.fluid.range(k) {
-        let j = nb.fluid.indices[p] as usize;
-        s += loss[j] * ((m / rho[j]) * nb.fluid.kernel[p]);
+    let (rho, x) = (&fluid.densities, &fluid.positions);
+    let mut s = loss[k] * ((m / rho[k]) * kernel.w_zero());
+    for &j in nb.fluid.neighbors(k) {
+        let j = j as usize;
+        s += loss[j] * ((m / rho[j]) * kernel.w(&(x[k] - x[j])));
     }
     s
 }
@@ -344,7 +345,7 @@ impl MonteCarloBiotSavart {
         &mut self,
         fluid: &Fluid,
         nb: &Neighborhood,
-        w_zero: Real,
+        kernel: &CubicSpline,
         loss: &[Vec3],
         samples: &[u32],
         volume: VortexVolume,
@@ -375,7 +376,7 @@ impl MonteCarloBiotSavart {
                     VortexVolume::Uniform(v) => v,
                     VortexVolume::ParticleVolume(c) => c * (m / fluid.densities[k]),
                 };
-                *s = smoothed_loss_at(k, fluid, nb, w_zero, loss) * v;
+                *s = smoothed_loss_at(k, fluid, nb, kernel, loss) * v;
             });
         self.vortices.clear();
         for (&k, s) in samples.iter().zip(&self.smoothed) {

@@ -225,7 +225,9 @@ impl TurbulenceModel for MicropolarModel {
         self.rate.resize(n, Vec3::zeros());
         self.smoothing.resize(n, Vec3::zeros());
         let w = fluid.fields.vector(field);
-        let (rho, v) = (&fluid.densities, &fluid.velocities);
+        let (rho, v, x) = (&fluid.densities, &fluid.velocities, &fluid.positions);
+        // W_ij from the distance: the fluid pair list keeps no kernel values.
+        let kernel = ctx.kernel;
         fluid
             .accelerations
             .par_iter_mut()
@@ -242,7 +244,7 @@ impl TurbulenceModel for MicropolarModel {
                     let dw = wi - w[j];
                     curl_w += dw.cross(&g) * m;
                     curl_v += (v[i] - v[j]).cross(&g) * m;
-                    spread += dw * ((m / rho[j]) * nb.fluid.kernel[k]);
+                    spread += dw * ((m / rho[j]) * kernel.w(&(x[i] - x[j])));
                 }
                 let mut curl_w_b = Vec3::zeros();
                 let mut curl_v_b = Vec3::zeros();

@@ -76,7 +76,7 @@ impl VortexCorrector {
         let n = fluid.len();
         let started = Instant::now();
         self.biot_savart
-            .build_vortices(fluid, nb, kernel.w_zero(), loss, samples, volume)?;
+            .build_vortices(fluid, nb, kernel, loss, samples, volume)?;
         let smoothed = Instant::now();
         self.correction.resize(n, Vec3::zeros());
         self.biot_savart

@@ -43,10 +43,11 @@ fn damped_swirl() -> Damped {
             .map(|i| {
                 let mut sum = damped[i] * (f.volume(i) * w0);
                 let mut weight = f.volume(i) * w0;
-                for k in nb.fluid.range(i) {
-                    let j = nb.fluid.indices[k] as usize;
-                    sum += damped[j] * (f.volume(j) * nb.fluid.kernel[k]);
-                    weight += f.volume(j) * nb.fluid.kernel[k];
+                for &j in nb.fluid.neighbors(i) {
+                    let j = j as usize;
+                    let w = block.kernel.w(&(f.positions[i] - f.positions[j]));
+                    sum += damped[j] * (f.volume(j) * w);
+                    weight += f.volume(j) * w;
                 }
                 sum / weight
             })

@@ -68,7 +68,7 @@ struct Rounds {
 
 /// Runs the benchmark (or the scaling table) and prints and writes its report.
 pub fn run(args: &BenchArgs) -> Result<(), SceneError> {
-    if args.scaling {
+    if args.scaling || args.scaling_args.is_point() {
         return scaling::run(&args.scaling_args, args.threads, &args.report);
     }
     if args.repeats == 0 {

@@ -47,6 +47,13 @@ pub struct ScalingArgs {
     scaling_point: Option<String>,
 }
 
+impl ScalingArgs {
+    /// Whether these options ask for one point (the table's own subprocess).
+    pub fn is_point(&self) -> bool {
+        self.scaling_point.is_some()
+    }
+}
+
 /// What one point measured.
 #[derive(Debug, Clone)]
 struct Point {
@@ -58,6 +65,8 @@ struct Point {
     steps: u64,
     ms_per_step: f64,
     mean_dt_s: f64,
+    mean_density_iterations: f64,
+    mean_divergence_iterations: f64,
     peak_rss_bytes: u64,
 }
 
@@ -86,6 +95,8 @@ impl Point {
                 "steps": self.steps,
                 "ms_per_step": self.ms_per_step,
                 "mean_dt_s": self.mean_dt_s,
+                "mean_density_iterations": self.mean_density_iterations,
+                "mean_divergence_iterations": self.mean_divergence_iterations,
                 "peak_rss_bytes": self.peak_rss_bytes,
             })
         )
@@ -102,6 +113,8 @@ impl Point {
             steps: v["steps"].as_u64()?,
             ms_per_step: v["ms_per_step"].as_f64()?,
             mean_dt_s: v["mean_dt_s"].as_f64()?,
+            mean_density_iterations: v["mean_density_iterations"].as_f64()?,
+            mean_divergence_iterations: v["mean_divergence_iterations"].as_f64()?,
             peak_rss_bytes: v["peak_rss_bytes"].as_u64()?,
         })
     }
@@ -211,11 +224,13 @@ fn run_point(spec: &str, warmup: u64) -> Result<Point, SceneError> {
     for _ in 0..warmup {
         sim.step()?;
     }
-    let (mut wall_ms, mut dt_sum) = (0.0, 0.0);
+    let (mut wall_ms, mut dt_sum, mut density_its, mut divergence_its) = (0.0, 0.0, 0.0, 0.0);
     for _ in 0..steps {
         let m = sim.step()?;
         wall_ms += m.step_ms;
         dt_sum += m.dt;
+        density_its += m.pressure_iterations as f64;
+        divergence_its += m.divergence_iterations as f64;
     }
     let k = steps.max(1) as f64;
     Ok(Point {
@@ -227,6 +242,8 @@ fn run_point(spec: &str, warmup: u64) -> Result<Point, SceneError> {
         steps,
         ms_per_step: wall_ms / k,
         mean_dt_s: dt_sum / k,
+        mean_density_iterations: density_its / k,
+        mean_divergence_iterations: divergence_its / k,
         peak_rss_bytes: peak_rss_bytes(),
     })
 }
@@ -248,18 +265,20 @@ fn format_table(args: &ScalingArgs, threads: usize, points: &[Point]) -> String 
     );
     let _ = writeln!(
         s,
-        "| scene | model | fluid particles | boundary particles | build s | ms / step | ns / particle-step | peak MB | bytes / fluid particle | mean dt ms | wall s / simulated s (extrapolated) |"
+        "| scene | model | fluid particles | boundary particles | build s | density it. | divergence it. | ms / step | ns / particle-step | peak MB | bytes / fluid particle | mean dt ms | wall s / simulated s (extrapolated) |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for p in points {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.0} | {:.0} | {:.3} | {:.1} |",
+            "| {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0} | {:.0} | {:.3} | {:.1} |",
             p.scene,
             p.model,
             p.fluid_particles,
             p.boundary_particles,
             p.build_s,
+            p.mean_density_iterations,
+            p.mean_divergence_iterations,
             p.ms_per_step,
             p.ns_per_particle_step(),
             p.peak_rss_bytes as f64 / 1e6,
