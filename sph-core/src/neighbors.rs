@@ -454,13 +454,13 @@ mod tests {
         }
         // The kernel sums are the lists' sums, in list order, for both lists (the fluid
         // list's values evaluated here, the boundary list's cached).
-        for (list, points) in [(&nb.fluid, fluid), (&nb.boundary, boundary)] {
+        for (list, points, cached) in [(&nb.fluid, fluid, false), (&nb.boundary, boundary, true)] {
             assert_eq!(list.kernel_sums.len(), fluid.len());
             for i in 0..fluid.len() {
                 let mut sum: Real = 0.0;
                 for k in list.range(i) {
                     let w = kernel.w(&(fluid[i] - points[list.indices[k] as usize]));
-                    if std::ptr::eq(list, &nb.boundary) {
+                    if cached {
                         assert_eq!(list.kernel[k], w);
                     }
                     sum += w;

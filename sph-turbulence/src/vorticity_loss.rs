@@ -12,8 +12,11 @@
 //! walls' terms of the two curls use the same relative velocity and cancel. With the walls'
 //! `v_b` in `curl(u_bar)` as well, a uniform acceleration (gravity) left
 //! `-dt a x sum_b V_b grad W_ib` in the first layers next to every wall, a loss in still water
-//! whose Biot-Savart field drifted the water (`docs/methods.md` section 10.1). Every operator
-//! is sph-core's (the curl in its `+curl` sign convention).
+//! whose Biot-Savart field drifted the water (`docs/methods.md` section 10.1).
+//!
+//! Two passes over the pairs: the velocity gradients of `u(n)` (with the walls) and of `a`
+//! (without), whose antisymmetric parts are the curls, as sph-core's `gradient` and `curl` sum
+//! them (the curl in its `+curl` sign convention); then sph-core's Laplacian of `curl(u(n))`.
 
 use sph_core::operators::{BoundaryField, curl, laplacian_at};
 use sph_core::{Boundary, CubicSpline, Fluid, Mat3, Neighborhood, Real, StepContext, Vec3};
@@ -25,16 +28,6 @@ use rayon::prelude::*;
 #[inline(always)]
 fn axial(g: &Mat3) -> Vec3 {
     Vec3::new(g[(2, 1)] - g[(1, 2)], g[(0, 2)] - g[(2, 0)], g[(1, 0)] - g[(0, 1)])
-}
-
-/// `m += d g^T` for a row-major 3x3 `m`.
-#[inline(always)]
-fn add_outer(m: &mut [Real; 9], d: &Vec3, g: &Vec3) {
-    for r in 0..3 {
-        for c in 0..3 {
-            m[3 * r + c] += d[r] * g[c];
-        }
-    }
 }
 
 /// The name of the exported per-particle field holding the loss (1/s).
@@ -110,26 +103,23 @@ impl VorticityLoss {
             .enumerate()
             .for_each(|(i, (omega, (grad, curl_bar)))| {
                 let (ui, ai) = (u[i], a[i]);
-                // Row-major 3x3 sums in plain arrays: the outer products as straight-line
-                // multiply-adds.
-                let (mut gu, mut ga) = ([0.0 as Real; 9], [0.0 as Real; 9]);
+                let (mut gu, mut ga) = (Mat3::zeros(), Mat3::zeros());
                 let r = nb.fluid.range(i);
                 for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
                     let j = j as usize;
                     let du = (u[j] - ui) * vol[j];
                     let da = (a[j] - ai) * vol[j];
-                    add_outer(&mut gu, &du, g);
-                    add_outer(&mut ga, &da, g);
+                    gu += du * g.transpose();
+                    ga += da * g.transpose();
                 }
                 let mut wall_sum = Vec3::zeros();
                 for k in nb.boundary.range(i) {
                     let b = nb.boundary.indices[k] as usize;
                     let g = &nb.boundary.gradients[k];
                     let tv = walls.tangential_volume(b);
-                    add_outer(&mut gu, &((walls.values[b] - ui) * tv), g);
+                    gu += ((walls.values[b] - ui) * tv) * g.transpose();
                     wall_sum += g * tv;
                 }
-                let (gu, ga) = (Mat3::from_row_slice(&gu), Mat3::from_row_slice(&ga));
                 let w = axial(&gu);
                 *omega = w;
                 *grad = gu + (ga - ai * wall_sum.transpose()) * dt;

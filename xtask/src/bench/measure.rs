@@ -7,8 +7,11 @@ use sph_scenes::runner::{RunOptions, run_scene};
 use sph_scenes::scene::MethodSpec;
 use sph_scenes::{MethodRegistry, Scene, SceneError, build_scene};
 
-/// Bytes of one cached pair: neighbour index (u32), `W` and `grad W` (4 + 4 + 12 with `f32`).
-pub const PAIR_BYTES: usize = std::mem::size_of::<u32>() + std::mem::size_of::<sph_core::Real>() * 4;
+/// Bytes of one cached fluid pair: neighbour index (u32) and `grad W` (4 + 12 with `f32`; the
+/// fluid list keeps no `W`, `sph_core::PairList::kernel`).
+pub const FLUID_PAIR_BYTES: usize = std::mem::size_of::<u32>() + std::mem::size_of::<sph_core::Vec3>();
+/// Bytes of one cached boundary pair: index, `W` and `grad W` (4 + 4 + 12 with `f32`).
+pub const BOUNDARY_PAIR_BYTES: usize = FLUID_PAIR_BYTES + std::mem::size_of::<sph_core::Real>();
 
 /// One measured configuration.
 #[derive(Debug, Clone)]
@@ -47,7 +50,7 @@ impl Measured {
 
     /// Bytes of the cached pair lists (fluid and boundary pairs) at the end of the run.
     pub fn pair_bytes(&self) -> usize {
-        (self.fluid_pairs + self.boundary_pairs) * PAIR_BYTES
+        self.fluid_pairs * FLUID_PAIR_BYTES + self.boundary_pairs * BOUNDARY_PAIR_BYTES
     }
 }
 

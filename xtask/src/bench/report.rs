@@ -3,7 +3,7 @@
 //! round), the phase profile, each turbulence model's overhead, and the pair lists' memory
 //! traffic in the DFSPH solves.
 
-use super::measure::{Measured, PHASE_NAMES, phases};
+use super::measure::{BOUNDARY_PAIR_BYTES, FLUID_PAIR_BYTES, Measured, PHASE_NAMES, phases};
 use super::{BenchArgs, Rounds, median};
 use std::fmt::Write as _;
 
@@ -230,7 +230,7 @@ pub fn format(args: &BenchArgs, rounds: &[Rounds]) -> String {
     // Memory traffic of the pair lists.
     if let Some(b) = base.first() {
         let mb = |bytes: f64| bytes / 1e6;
-        let sweep = b.fluid_pairs as f64 * 16.0;
+        let sweep = (b.fluid_pairs * FLUID_PAIR_BYTES) as f64;
         let its = med(base, |m| m.mean_divergence_iterations + m.mean_density_iterations);
         // Each evaluation of a DFSPH solve (iterations + 1 per solve) sweeps the fluid pairs'
         // indices and gradients twice: pressure accelerations, then (A kappa).
@@ -240,13 +240,14 @@ pub fn format(args: &BenchArgs, rounds: &[Rounds]) -> String {
         let _ = writeln!(
             s,
             "- pair lists: {:.1} MB ({} fluid pairs, {:.1} per particle; {} boundary pairs with {} boundary \
-             particles), {} bytes per pair (index, W, grad W)",
+             particles); {} bytes per fluid pair (index, grad W), {} per boundary pair (index, W, grad W)",
             mb(b.pair_bytes() as f64),
             b.fluid_pairs,
             b.fluid_pairs as f64 / b.particles.max(1) as f64,
             b.boundary_pairs,
             b.boundary_particles,
-            super::measure::PAIR_BYTES
+            FLUID_PAIR_BYTES,
+            BOUNDARY_PAIR_BYTES
         );
         let _ = writeln!(
             s,
