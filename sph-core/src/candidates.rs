@@ -56,7 +56,7 @@ impl CandidateBlock {
 
     /// Pads with sentinels to a whole number of blocks; call once after the last `push`.
     pub fn seal(&mut self) {
-        while self.index.len() % LANES != 0 {
+        while !self.index.len().is_multiple_of(LANES) {
             self.index.push(SENTINEL);
             self.x.push(Real::INFINITY);
             self.y.push(Real::INFINITY);

@@ -109,14 +109,14 @@ impl Emitter {
                 ));
             }
         }
-        if let Some(s) = self.spacing_m {
-            if !(s.is_finite() && s > 0.0) {
-                return Err(SimError::invalid(
-                    format!("{path}.spacing_m"),
-                    s,
-                    "a positive, finite spacing in metres (or none: the particle spacing)",
-                ));
-            }
+        if let Some(s) = self.spacing_m
+            && !(s.is_finite() && s > 0.0)
+        {
+            return Err(SimError::invalid(
+                format!("{path}.spacing_m"),
+                s,
+                "a positive, finite spacing in metres (or none: the particle spacing)",
+            ));
         }
         if !(self.speed_m_s.is_finite() && self.speed_m_s >= 0.0) {
             return Err(SimError::invalid(

@@ -38,10 +38,12 @@ impl UniformGrid {
     pub fn build_anchored(&mut self, points: &[Vec3], min_cell_size: Real, anchor: Option<(Vec3, Real)>) {
         let n = points.len();
         let (mut lo, hi) = bounds(points);
-        if let Some((a, cell)) = anchor {
-            if cell == min_cell_size && cell > 0.0 && !points.is_empty() {
-                lo = a + ((lo - a) / cell).map(|c| c.floor()) * cell;
-            }
+        if let Some((a, cell)) = anchor
+            && cell == min_cell_size
+            && cell > 0.0
+            && !points.is_empty()
+        {
+            lo = a + ((lo - a) / cell).map(|c| c.floor()) * cell;
         }
         let extent = hi - lo;
         let max_cells = (MAX_CELLS_PER_POINT * n).max(1 << 20);

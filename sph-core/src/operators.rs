@@ -159,6 +159,61 @@ pub fn gradient(
     });
 }
 
+/// The largest Frobenius norm of `M_i^-1` with which [`renormalised_curl`] corrects a
+/// particle's gradient, `2 sqrt(6)`: the geometric mean of the norms for a half-filled
+/// support (`2 sqrt(3)`, a particle on a flat free surface, whose `M` is about `I / 2`) and
+/// a quarter-filled one (`4 sqrt(3)`, an edge of the surface). Flat surfaces are corrected;
+/// edges, thin sheets and splashes, where `M` is near singular, keep the plain curl, and no
+/// direction is amplified more than about 4.9 times.
+pub const RENORMALISATION_MAX_INVERSE_NORM: Real = 4.898_979_5;
+
+/// The curl of the renormalised gradient (Randles and Libersky 1996; Bonet and Lok 1999):
+/// `(curl A)_i = axial(G_i M_i^-1)` with `G_i = sum_j V_j (A_j - A_i) (x) grad W_ij` (the sums
+/// of [`gradient`]) and the moment matrix `M_i = sum_j V_j (x_j - x_i) (x) grad W_ij`, the
+/// discrete identity (`I` for a full, regular support). The boundary terms enter both with
+/// the same weights (`(values, positions)`: `V_b` times the tangential weights), so the curl
+/// of every linear field, a rigid motion included, is exact wherever `M_i` is inverted, next
+/// to walls as in the bulk, whereas the plain [`curl`] reads it times the local identity
+/// factor (1.01 to 1.02 in the bulk, up to 10 % off in the first layer at a wall of a
+/// disordered flow). Where `M_i` has no inverse or its inverse's norm exceeds
+/// [`RENORMALISATION_MAX_INVERSE_NORM`] the plain sums are used (`M_i = I`). Same sign
+/// convention as [`curl`] (+curl).
+pub fn renormalised_curl(
+    fluid: &Fluid,
+    nb: &Neighborhood,
+    field: &[Vec3],
+    boundary: Option<(BoundaryField<'_>, &[Vec3])>,
+    out: &mut [Vec3],
+) {
+    let (vol, x) = (&fluid.volumes, &fluid.positions);
+    out.par_iter_mut().enumerate().for_each(|(i, o)| {
+        let (xi, ai) = (x[i], field[i]);
+        let (mut g, mut m) = (Mat3::zeros(), Mat3::zeros());
+        let r = nb.fluid.range(i);
+        for (&j, w) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
+            let j = j as usize;
+            let wt = (w * vol[j]).transpose();
+            g += (field[j] - ai) * wt;
+            m += (x[j] - xi) * wt;
+        }
+        if let Some((bf, positions)) = boundary {
+            let r = nb.boundary.range(i);
+            for (&b, w) in nb.boundary.indices[r.clone()].iter().zip(&nb.boundary.gradients[r]) {
+                let b = b as usize;
+                let wt = (w * bf.tangential_volume(b)).transpose();
+                g += (bf.values[b] - ai) * wt;
+                m += (positions[b] - xi) * wt;
+            }
+        }
+        if let Some(inverse) = m.try_inverse()
+            && inverse.norm() <= RENORMALISATION_MAX_INVERSE_NORM
+        {
+            g *= inverse;
+        }
+        *o = Vec3::new(g[(2, 1)] - g[(1, 2)], g[(0, 2)] - g[(2, 0)], g[(1, 0)] - g[(0, 1)]);
+    });
+}
+
 /// The Laplacian of Eq. (8):
 /// `(lap A)_i = 2 (D + 2) sum_j V_j (A_ij . x_ij) / (|x_ij|^2 + 0.01 h^2) grad W_ij`, D = 3.
 ///
@@ -338,6 +393,103 @@ mod tests {
         for i in interior(&f, 12, 2) {
             let err = (out[i] - expected).norm() / expected.norm();
             assert!(err < 0.05, "lap {:?}, relative error {err}", out[i]);
+        }
+    }
+
+    /// A jittered block of fluid over a plate that moves with the field: the renormalised
+    /// curl of a rigid rotation is exact at every particle, the first layers over the plate
+    /// and the block's faces included; the plain curl is not.
+    #[test]
+    fn renormalised_curl_of_rigid_rotation_is_exact_next_to_a_wall() {
+        use crate::boundary::StaticMotion;
+        use rand::{RngExt, SeedableRng};
+        let (r, d): (Real, Real) = (0.01, 0.02);
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let mut f = Fluid::new(r, 1000.0);
+        for a in 0..8 {
+            for b in 0..6 {
+                for c in 0..8 {
+                    let jitter = Vec3::new(rng.random(), rng.random(), rng.random()) * (0.3 * d);
+                    f.push(
+                        Vec3::new(a as Real, b as Real + 1.0, c as Real) * d + jitter,
+                        Vec3::zeros(),
+                    );
+                }
+            }
+        }
+        let plate: Vec<Vec3> = (-2..10)
+            .flat_map(|a| {
+                (-2..10).flat_map(move |c| (0..2).map(move |l| Vec3::new(a as Real, -(l as Real), c as Real) * d))
+            })
+            .collect();
+        let mut boundary = Boundary::new();
+        let volumes = vec![d * d * d; plate.len()];
+        boundary.add_body("plate", plate, volumes, Box::new(StaticMotion), 0.0);
+        let omega = Vec3::new(0.4, -1.5, 2.5);
+        let centre = Vec3::new(0.07, 0.05, 0.09);
+        for i in 0..f.len() {
+            f.velocities[i] = omega.cross(&(f.positions[i] - centre));
+        }
+        for b in 0..boundary.len() {
+            boundary.velocities[b] = omega.cross(&(boundary.positions[b] - centre));
+        }
+        let kernel = CubicSpline::for_particle_radius(r);
+        let mut nb = Neighborhood::new();
+        nb.update(&f.positions, &boundary.positions, &kernel);
+        compute_densities(&mut f, &boundary, &nb, kernel.w_zero());
+        let walls = BoundaryField::velocities(&boundary);
+        let (mut corrected, mut plain) = (vec![Vec3::zeros(); f.len()], vec![Vec3::zeros(); f.len()]);
+        renormalised_curl(
+            &f,
+            &nb,
+            &f.velocities,
+            Some((walls, &boundary.positions)),
+            &mut corrected,
+        );
+        curl(&f, &nb, &f.velocities, Some(walls), &mut plain);
+        let exact = omega * 2.0;
+        // Two columns in from the block's side faces, every layer from the plate to the free
+        // top (a half-filled support, M about I / 2): the edges and corners of the block,
+        // whose supports are a quarter or an eighth filled, keep the plain curl.
+        let columns: Vec<usize> = (0..f.len())
+            .filter(|&i| {
+                [0, 2]
+                    .iter()
+                    .all(|&a| (2..=5).contains(&((f.positions[i][a] / d).round() as i32)))
+            })
+            .collect();
+        assert_eq!(columns.len(), 16 * 6);
+        let worst = |c: &[Vec3]| {
+            columns
+                .iter()
+                .fold(0.0 as Real, |m, &i| m.max((c[i] - exact).norm() / exact.norm()))
+        };
+        assert!(worst(&corrected) < 1e-4, "renormalised: {}", worst(&corrected));
+        assert!(worst(&plain) > 0.1, "plain: {}", worst(&plain));
+    }
+
+    /// Two isolated particles have a rank-one moment matrix: the plain sums are used, finite.
+    #[test]
+    fn renormalised_curl_falls_back_where_the_support_is_empty() {
+        let r: Real = 0.01;
+        let mut f = Fluid::new(r, 1000.0);
+        f.push(Vec3::zeros(), Vec3::new(0.0, 1.0, 0.0));
+        f.push(Vec3::new(0.02, 0.0, 0.0), Vec3::new(0.0, -1.0, 0.0));
+        let kernel = CubicSpline::for_particle_radius(r);
+        let mut nb = Neighborhood::new();
+        nb.update(&f.positions, &[], &kernel);
+        compute_densities(&mut f, &Boundary::new(), &nb, kernel.w_zero());
+        let (mut corrected, mut plain) = (vec![Vec3::zeros(); 2], vec![Vec3::zeros(); 2]);
+        renormalised_curl(&f, &nb, &f.velocities, None, &mut corrected);
+        curl(&f, &nb, &f.velocities, None, &mut plain);
+        for i in 0..2 {
+            assert!(corrected[i].iter().all(|c| c.is_finite()));
+            assert!(
+                (corrected[i] - plain[i]).norm() <= 1e-6 * plain[i].norm(),
+                "{i}: {:?} vs {:?}",
+                corrected[i],
+                plain[i]
+            );
         }
     }
 }

@@ -661,7 +661,7 @@ impl Simulation {
         // before the rebuild, so that it enters this step's neighbour lists and densities.
         self.emit();
         let interval = self.config.reorder_interval_steps as u64;
-        if interval > 0 && self.step % interval == 0 {
+        if interval > 0 && self.step.is_multiple_of(interval) {
             self.reorder();
         }
         let mut clock = advance_start;

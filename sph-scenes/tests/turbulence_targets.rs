@@ -244,8 +244,9 @@ fn rigid_rotation_micropolar_vortex_viscosity() {
     rotation_case("micropolar nu_t=0.08 vortex viscosity");
 }
 
+/// With the renormalised curl (the default): dKE -0.0332 against none's -0.0258 (bound
+/// 0.0516); with the plain curl -0.0683, a miss (`docs/methods.md` section 9).
 #[test]
-#[ignore = "issue #11: confinement misses |dKE| <= max(2 |dKE_none|, 1e-3): measured dKE -0.0683 against none's -0.0258 (bound 0.0516)"]
 fn rigid_rotation_confinement() {
     rotation_case("confinement");
 }

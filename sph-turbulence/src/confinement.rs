@@ -11,11 +11,19 @@
 //! the continuum, because the plain form adds `|omega_i| sum_j V_j grad W_ij`, which at a
 //! free surface points into the fluid for any rotating flow and, being normalised, would
 //! drive a spurious full-strength tangential force there.
+//!
+//! `omega` is the curl of the renormalised velocity gradient by default
+//! ([`sph_core::operators::renormalised_curl`]): `N` follows every gradient of `|omega|`,
+//! however small, at full strength, so a bias of the plain curl becomes a force. Next to a wall
+//! the plain curl of a rigid rotation reads up to 10 % high in the first layer (measured in
+//! the rigid-rotation case of `docs/methods.md` section 13 after 0.2 s), `N` points into the
+//! wall there and the force brakes the rotation; the renormalised curl is exact for linear
+//! fields. `renormalised_curl: false` gives the plain curl of Macklin and Mueller.
 
 use crate::validation::non_negative;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use sph_core::operators::{BoundaryField, curl};
+use sph_core::operators::{BoundaryField, curl, renormalised_curl};
 use sph_core::{Real, SimError, StepContext, TurbulenceModel, Vec3};
 
 /// The parameters of [`VorticityConfinementModel`].
@@ -26,11 +34,17 @@ pub struct VorticityConfinementParams {
     /// Default 0.01, a gentle strength at the scale of the paper's scenes (r = 0.01 m,
     /// speeds of a few m/s).
     pub epsilon: Real,
+    /// Whether `omega` is the curl of the renormalised gradient (exact for every linear
+    /// field, walls included; default) or the plain SPH curl (Macklin and Mueller 2013).
+    pub renormalised_curl: bool,
 }
 
 impl Default for VorticityConfinementParams {
     fn default() -> Self {
-        Self { epsilon: 0.01 }
+        Self {
+            epsilon: 0.01,
+            renormalised_curl: true,
+        }
     }
 }
 
@@ -80,13 +94,13 @@ impl TurbulenceModel for VorticityConfinementModel {
         let n = fluid.len();
         self.omega.resize(n, Vec3::zeros());
         self.magnitude.resize(n, 0.0);
-        curl(
-            fluid,
-            nb,
-            &fluid.velocities,
-            Some(BoundaryField::velocities(ctx.boundary)),
-            &mut self.omega,
-        );
+        let walls = BoundaryField::velocities(ctx.boundary);
+        if self.params.renormalised_curl {
+            let walls = Some((walls, &ctx.boundary.positions[..]));
+            renormalised_curl(fluid, nb, &fluid.velocities, walls, &mut self.omega);
+        } else {
+            curl(fluid, nb, &fluid.velocities, Some(walls), &mut self.omega);
+        }
         self.magnitude
             .par_iter_mut()
             .zip(self.omega.par_iter())
@@ -115,10 +129,23 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_renormalised_curl_is_the_default_and_can_be_switched_off() {
+        let p: VorticityConfinementParams = serde_json::from_str(r#"{"epsilon": 0.02}"#).unwrap();
+        assert!(p.renormalised_curl);
+        let p: VorticityConfinementParams = serde_json::from_str(r#"{"renormalised_curl": false}"#).unwrap();
+        assert!(!p.renormalised_curl);
+        assert_eq!(p.epsilon, 0.01);
+        assert!(serde_json::from_str::<VorticityConfinementParams>(r#"{"renormalized_curl": false}"#).is_err());
+    }
+
+    #[test]
     fn negative_epsilon_is_refused() {
-        let err = VorticityConfinementModel::new(VorticityConfinementParams { epsilon: -1.0 })
-            .unwrap_err()
-            .to_string();
+        let err = VorticityConfinementModel::new(VorticityConfinementParams {
+            epsilon: -1.0,
+            ..Default::default()
+        })
+        .unwrap_err()
+        .to_string();
         assert!(err.contains("confinement.epsilon"), "{err}");
     }
 }

@@ -258,7 +258,7 @@ fn run_one(args: &ScenesArgs, registry: &MethodRegistry, entry: &BuiltinScene, r
     let tenth = args.duration / 10.0;
     let mut next_report = tenth;
     let on_step = |sim: &Simulation, _: &sph_core::StepMetrics| {
-        if sim.steps_done() % INTERIOR_CHECK_EVERY == 0 && !interiors.is_empty() {
+        if sim.steps_done().is_multiple_of(INTERIOR_CHECK_EVERY) && !interiors.is_empty() {
             let started = Instant::now();
             inside_max = inside_max.max(interiors.total_fluid_inside(sim));
             checks += 1;

@@ -294,11 +294,11 @@ fn thin(points: &[V3], min_sep: f64) -> Vec<V3> {
         'search: for dz in -1..=1 {
             for dy in -1..=1 {
                 for dx in -1..=1 {
-                    if let Some(list) = grid.get(&[c.x + dx, c.y + dy, c.z + dz]) {
-                        if list.iter().any(|&k| (kept[k] - p).norm_squared() < s2) {
-                            clear = false;
-                            break 'search;
-                        }
+                    if let Some(list) = grid.get(&[c.x + dx, c.y + dy, c.z + dz])
+                        && list.iter().any(|&k| (kept[k] - p).norm_squared() < s2)
+                    {
+                        clear = false;
+                        break 'search;
                     }
                 }
             }

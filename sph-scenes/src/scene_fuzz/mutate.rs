@@ -558,21 +558,21 @@ fn huge_count(doc: &mut Value, rng: &mut Pcg64) -> String {
             };
             let f = *pick(rng, &[3.0, 10.0, 100.0, 1e4, 1e8]).unwrap_or(&10.0);
             let mut grown = None;
-            if let Some(b) = node_mut(doc, &path).and_then(Value::as_object_mut) {
-                if let (Some(lo), Some(hi)) = (vec3(b.get("min")), vec3(b.get("max"))) {
-                    let h: Vec<f64> = (0..3).map(|k| lo[k] + (hi[k] - lo[k]) * f).collect();
-                    b.insert("max".into(), json!(h));
-                    grown = Some((lo, h));
-                }
+            if let Some(b) = node_mut(doc, &path).and_then(Value::as_object_mut)
+                && let (Some(lo), Some(hi)) = (vec3(b.get("min")), vec3(b.get("max")))
+            {
+                let h: Vec<f64> = (0..3).map(|k| lo[k] + (hi[k] - lo[k]) * f).collect();
+                b.insert("max".into(), json!(h));
+                grown = Some((lo, h));
             }
             // A grown block or solid needs a domain around it to get past validation.
-            if let (Some((lo, h)), Some(domain)) = (grown, doc.get_mut("domain").and_then(Value::as_object_mut)) {
-                if rng.random_bool(0.7) {
-                    let dl: Vec<f64> = lo.iter().map(|c| c - 1.0).collect();
-                    let dh: Vec<f64> = h.iter().map(|c| c + 1.0).collect();
-                    domain.insert("min".into(), json!(dl));
-                    domain.insert("max".into(), json!(dh));
-                }
+            if let (Some((lo, h)), Some(domain)) = (grown, doc.get_mut("domain").and_then(Value::as_object_mut))
+                && rng.random_bool(0.7)
+            {
+                let dl: Vec<f64> = lo.iter().map(|c| c - 1.0).collect();
+                let dh: Vec<f64> = h.iter().map(|c| c + 1.0).collect();
+                domain.insert("min".into(), json!(dl));
+                domain.insert("max".into(), json!(dh));
             }
             format!("huge count: `{}` grown {f} times", path_text(&path))
         }
