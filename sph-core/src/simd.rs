@@ -17,7 +17,11 @@
 //! [`Avx512`] proves AVX-512 F and VL as well (and AVX2). A loop compiled with them has 32
 //! vector registers instead of 16 and the same 8-lane arithmetic: the same source again, still
 //! without fused multiply-adds, so the same bits as its AVX2 and portable twins. Only the loops
-//! measured to gain from it have such a build (the tree code's group traversal).
+//! measured to gain from it have such a build (the tree code's group traversal). The one
+//! exception to "the same bits" is sph-turbulence's direct Biot-Savart sum, whose AVX-512
+//! build is its own 16-lane kernel with a reciprocal square root estimate and fused
+//! multiply-adds: the same result for any thread count on one machine, a few units in the last
+//! place away from the portable build (documented and tested there).
 
 use std::sync::OnceLock;
 

@@ -1,6 +1,7 @@
 //! The direct Biot-Savart sum, MCVSPH's hot loop, in interactions (target-vortex pairs) per
 //! second. The sizes are the benchmark dam break of `docs/architecture.md` (59 319
-//! particles) at 1 % and 4 % samples.
+//! particles) at 1 % and 4 % samples, with each build of the direct sum this CPU runs
+//! (`avx2` or `portable`, and `avx512`).
 //!
 //! The group `biot_savart_tree` compares the direct sum with the Barnes-Hut tree code at its
 //! defaults: 600, 2 400 and 6 000 vortices at 60 000 targets (MCVSPH's 1 %, 4 % and 10 %),
@@ -36,12 +37,20 @@ fn bench_direct(c: &mut Criterion) {
         }
         let mut out = vec![Vec3::zeros(); targets_count];
         group.throughput(Throughput::Elements((targets_count * samples) as u64));
-        group.bench_function(format!("{targets_count}_targets_x_{samples}_vortices"), |b| {
-            b.iter(|| {
-                DirectSummation.velocities(black_box(&vortices), black_box(&targets), 0.02, &mut out);
-                black_box(&out);
-            })
-        });
+        // Each build this CPU runs, the widest last (AVX-512 where there is one).
+        let mut sums = vec![DirectSummation::at_most_avx2()];
+        if DirectSummation::new().build() != sums[0].build() {
+            sums.push(DirectSummation::new());
+        }
+        for mut sum in sums {
+            let name = format!("{targets_count}_targets_x_{samples}_vortices_{}", sum.build().name());
+            group.bench_function(name, |b| {
+                b.iter(|| {
+                    sum.velocities(black_box(&vortices), black_box(&targets), 0.02, &mut out);
+                    black_box(&out);
+                })
+            });
+        }
     }
     group.finish();
 }
@@ -84,8 +93,10 @@ fn bench_tree(c: &mut Criterion) {
         }
         let mut out = vec![Vec3::zeros(); target_count];
         group.throughput(Throughput::Elements((target_count * vortex_count) as u64));
-        let mut summations: [Box<dyn BiotSavartSummation>; 2] =
-            [Box::new(DirectSummation), Box::new(BarnesHutSummation::default())];
+        let mut summations: [Box<dyn BiotSavartSummation>; 2] = [
+            Box::new(DirectSummation::new()),
+            Box::new(BarnesHutSummation::default()),
+        ];
         for summation in &mut summations {
             let name = format!("{}/{vortex_count}_vortices_x_{target_count}_targets", summation.name());
             group.bench_function(name, |b| {

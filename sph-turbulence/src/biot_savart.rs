@@ -16,7 +16,7 @@
 use crate::clustering::NearestSampleCells;
 use rayon::prelude::*;
 use sph_core::real::PI;
-use sph_core::{Avx2, CubicSpline, Fluid, Neighborhood, Real, SimError, Vec3};
+use sph_core::{Avx2, Avx512, CubicSpline, Fluid, Neighborhood, Real, SimError, Vec3};
 
 /// The block width of the direct sum: 8 lanes of f32 fill one AVX2 register. The
 /// accumulation order depends only on this constant, never on the instruction set, so the
@@ -169,16 +169,85 @@ pub trait BiotSavartSummation: Send + Sync + std::fmt::Debug {
     fn velocities(&mut self, vortices: &VortexParticles, targets: &[Vec3], core_radius_m: Real, out: &mut [Vec3]);
 }
 
-/// The exact sum, `O(targets x vortices)`: parallel over targets, vortices in blocks of
-/// [`LANES`] so that the inner loop compiles to 8-lane AVX2 arithmetic (selected at run
-/// time; a portable build of the same code runs elsewhere, with the same result).
+/// The exact sum, `O(targets x vortices)`: parallel over targets, vortices in blocks.
+///
+/// Three builds, chosen at run time from what the CPU offers ([`DirectBuild::detect`]):
+/// - portable: blocks of [`LANES`] vortices, one accumulator per lane, a fixed-order
+///   horizontal sum, `1 / (r2 sqrt(r2))` with a square root and a division;
+/// - AVX2: the same source compiled for 8-lane registers, the same bits;
+/// - AVX-512 (f32 only): 16 vortices per register and `r2^(-3/2)` from the hardware's
+///   reciprocal square root estimate (`vrsqrt14ps`, relative error below `2^-14`) refined by
+///   one Newton step, with fused multiply-adds. Intel's dividers are 256 bits wide, so a
+///   512-bit division and square root take twice as long as 256-bit ones and the portable
+///   form gains nothing from the wider registers; the estimate runs on the multiply-add
+///   units. Its velocities differ from the portable build's by a few units in the last place
+///   of f32 (a relative RMS difference of about `1e-7`, bounded at `1e-5` in the tests), so its
+///   results are the same for any thread count on one machine but not bit-identical to
+///   another machine's portable or AVX2 results. [`DirectSummation::portable`] and
+///   `SPH_DISABLE_SIMD` give the portable build.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct DirectSummation;
+pub struct DirectSummation {
+    build: Option<DirectBuild>,
+}
+
+/// A build of the direct sum, each with the proof that the CPU runs it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DirectBuild {
+    /// Plain Rust, any CPU.
+    Portable,
+    /// The portable source compiled for AVX2 (the same bits).
+    Avx2(Avx2),
+    /// The 16-lane AVX-512 kernel with the reciprocal square root estimate (f32 builds only).
+    Avx512(Avx512),
+}
+
+impl DirectBuild {
+    /// The fastest build this CPU runs (AVX-512 in f32 builds, then AVX2, then portable).
+    pub fn detect() -> Self {
+        if !cfg!(feature = "f64")
+            && let Some(proof) = Avx512::detect()
+        {
+            return Self::Avx512(proof);
+        }
+        match Avx2::detect() {
+            Some(proof) => Self::Avx2(proof),
+            None => Self::Portable,
+        }
+    }
+
+    /// A short name for reports: `portable`, `avx2` or `avx512`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Portable => "portable",
+            Self::Avx2(_) => "avx2",
+            Self::Avx512(_) => "avx512",
+        }
+    }
+}
 
 impl DirectSummation {
-    /// The direct sum.
+    /// The direct sum with the fastest build this CPU runs (chosen at the first sum).
     pub fn new() -> Self {
-        Self
+        Self::default()
+    }
+
+    /// The direct sum with the portable build only (the same bits on every machine).
+    pub fn portable() -> Self {
+        Self {
+            build: Some(DirectBuild::Portable),
+        }
+    }
+
+    /// The direct sum with at most the AVX2 build (the portable build's bits).
+    pub fn at_most_avx2() -> Self {
+        Self {
+            build: Some(Avx2::detect().map_or(DirectBuild::Portable, DirectBuild::Avx2)),
+        }
+    }
+
+    /// The build this sum runs.
+    pub fn build(&self) -> DirectBuild {
+        self.build.unwrap_or_else(DirectBuild::detect)
     }
 }
 
@@ -188,24 +257,26 @@ impl BiotSavartSummation for DirectSummation {
     }
 
     fn velocities(&mut self, vortices: &VortexParticles, targets: &[Vec3], core_radius_m: Real, out: &mut [Vec3]) {
-        direct_sum(vortices.arrays(), targets, core_radius_m, out, Avx2::detect());
+        let build = *self.build.get_or_insert_with(DirectBuild::detect);
+        direct_sum(vortices.arrays(), targets, core_radius_m, out, build);
     }
 }
 
-/// The direct sum, with the AVX2 build (when `avx2` proves the CPU has it) or the portable one.
-fn direct_sum(v: VortexArrays<'_>, targets: &[Vec3], core_radius_m: Real, out: &mut [Vec3], avx2: Option<Avx2>) {
+/// The direct sum with the given build.
+fn direct_sum(v: VortexArrays<'_>, targets: &[Vec3], core_radius_m: Real, out: &mut [Vec3], build: DirectBuild) {
     let eps2 = core_radius_m * core_radius_m;
     out.par_chunks_mut(TARGET_CHUNK)
         .zip(targets.par_chunks(TARGET_CHUNK))
-        .for_each(|(o, t)| {
+        .for_each(|(o, t)| match build {
+            #[cfg(all(target_arch = "x86_64", not(feature = "f64")))]
+            // SAFETY: an `Avx512` exists only when the CPU reports AVX-512 F and VL and AVX2
+            // (`Avx512::detect`), which include the FMA the kernel uses (AVX-512 F has fused
+            // multiply-adds of every width).
+            DirectBuild::Avx512(_proof) => unsafe { crate::direct_avx512::sum_chunk(v, t, o, eps2) },
             #[cfg(target_arch = "x86_64")]
-            if let Some(_proof) = avx2 {
-                // SAFETY: an `Avx2` exists only when the CPU reports AVX2 (`Avx2::detect`).
-                unsafe { sum_chunk_avx2(v, t, o, eps2) };
-                return;
-            }
-            let _ = avx2;
-            sum_chunk(v, t, o, eps2);
+            // SAFETY: an `Avx2` exists only when the CPU reports AVX2 (`Avx2::detect`).
+            DirectBuild::Avx2(_proof) => unsafe { sum_chunk_avx2(v, t, o, eps2) },
+            _ => sum_chunk(v, t, o, eps2),
         });
 }
 
@@ -330,7 +401,7 @@ pub struct MonteCarloBiotSavart {
 
 impl Default for MonteCarloBiotSavart {
     fn default() -> Self {
-        Self::new(Box::new(DirectSummation))
+        Self::new(Box::new(DirectSummation::new()))
     }
 }
 
@@ -469,9 +540,12 @@ mod tests {
         // Targets on vortex particles: their own contribution must vanish (k != i).
         targets.push(v.position(0));
         targets.push(v.position(200));
-        for eps in [0.0, 0.02, 0.1] {
+        for (eps, build) in [0.0, 0.02, 0.1]
+            .into_iter()
+            .flat_map(|e| builds().into_iter().map(move |b| (e, b)))
+        {
             let mut out = vec![Vec3::zeros(); targets.len()];
-            DirectSummation.velocities(&v, &targets, eps as Real, &mut out);
+            direct_sum(v.arrays(), &targets, eps as Real, &mut out, build);
             for (t, o) in targets.iter().zip(&out) {
                 let r = reference(&v, t, eps);
                 let scale = r.iter().map(|c| c.abs()).fold(0.0, f64::max).max(1e-3);
@@ -479,7 +553,8 @@ mod tests {
                     let tol = if cfg!(feature = "f64") { 1e-10 } else { 2e-4 };
                     assert!(
                         (o[c] as f64 - r[c]).abs() < tol * scale,
-                        "eps {eps}, component {c}: {} vs {}",
+                        "eps {eps}, {}, component {c}: {} vs {}",
+                        build.name(),
                         o[c],
                         r[c]
                     );
@@ -488,8 +563,18 @@ mod tests {
         }
     }
 
+    /// Every build this CPU runs.
+    fn builds() -> Vec<DirectBuild> {
+        let mut b = vec![DirectBuild::Portable];
+        b.extend(Avx2::detect().map(DirectBuild::Avx2));
+        if !cfg!(feature = "f64") {
+            b.extend(Avx512::detect().map(DirectBuild::Avx512));
+        }
+        b
+    }
+
     #[test]
-    fn simd_and_portable_builds_agree_bit_for_bit() {
+    fn avx2_and_portable_builds_agree_bit_for_bit() {
         let v = random_vortices(333, 3);
         let mut rng = rand_pcg::Pcg64::seed_from_u64(4);
         let targets: Vec<Vec3> = (0..500)
@@ -497,9 +582,61 @@ mod tests {
             .collect();
         let mut a = vec![Vec3::zeros(); targets.len()];
         let mut b = vec![Vec3::zeros(); targets.len()];
-        direct_sum(v.arrays(), &targets, 0.02, &mut a, None);
-        direct_sum(v.arrays(), &targets, 0.02, &mut b, Avx2::detect());
+        direct_sum(v.arrays(), &targets, 0.02, &mut a, DirectBuild::Portable);
+        direct_sum(
+            v.arrays(),
+            &targets,
+            0.02,
+            &mut b,
+            DirectSummation::at_most_avx2().build(),
+        );
         assert_eq!(a, b);
+    }
+
+    /// The AVX-512 build (where this CPU has it) against the portable one: a relative RMS
+    /// difference of the velocities below 1e-6 and no velocity more than 1e-5 of the largest
+    /// off, for vortex counts that leave every remainder of 16, with and without a core, and
+    /// with targets on vortices (whose own term must vanish in both).
+    #[test]
+    fn every_build_agrees_with_the_portable_one() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+        for (count, seed) in [(1, 1), (7, 2), (16, 3), (203, 4), (333, 5), (600, 6)] {
+            let v = random_vortices(count, seed);
+            let mut targets: Vec<Vec3> = (0..300)
+                .map(|_| Vec3::new(rng.random(), rng.random(), rng.random()))
+                .collect();
+            targets.push(v.position(0));
+            targets.push(v.position(count - 1));
+            for eps in [0.0, 0.02] {
+                let mut want = vec![Vec3::zeros(); targets.len()];
+                direct_sum(v.arrays(), &targets, eps, &mut want, DirectBuild::Portable);
+                let scale = want.iter().fold(0.0 as Real, |m, u| m.max(u.norm()));
+                let norm2: f64 = want.iter().map(|u| u.norm_squared() as f64).sum();
+                for build in builds() {
+                    let mut got = vec![Vec3::zeros(); targets.len()];
+                    direct_sum(v.arrays(), &targets, eps, &mut got, build);
+                    let err2: f64 = got.iter().zip(&want).map(|(g, w)| (g - w).norm_squared() as f64).sum();
+                    let rms = (err2 / norm2.max(1e-30)).sqrt();
+                    let worst = got
+                        .iter()
+                        .zip(&want)
+                        .fold(0.0 as Real, |m, (g, w)| m.max((g - w).norm()));
+                    assert!(got.iter().all(|u| u.iter().all(|c| c.is_finite())), "{}", build.name());
+                    assert!(
+                        rms < 1e-6,
+                        "{} vortices, eps {eps}, {}: relative RMS {rms:e}",
+                        count,
+                        build.name()
+                    );
+                    assert!(
+                        worst <= 1e-5 * scale,
+                        "{} vortices, eps {eps}, {}: {worst:e} of {scale:e}",
+                        count,
+                        build.name()
+                    );
+                }
+            }
+        }
     }
 
     #[test]
@@ -510,7 +647,7 @@ mod tests {
         let eps: Real = 0.1;
         let t = [Vec3::new(0.3, 0.0, 0.0)];
         let mut out = [Vec3::zeros()];
-        DirectSummation.velocities(&v, &t, eps, &mut out);
+        DirectSummation::new().velocities(&v, &t, eps, &mut out);
         let expected = 2.0 * 0.3 / (4.0 * PI * (0.09 + 0.01 as Real).powf(1.5));
         assert!(out[0].x.abs() < 1e-7 && out[0].z.abs() < 1e-7);
         assert!(

@@ -68,7 +68,7 @@ impl Default for FullBiotSavartModel {
         Self {
             params: FullBiotSavartParams::default(),
             all: Vec::new(),
-            corrector: VortexCorrector::new(Box::new(DirectSummation), LossReading::default()),
+            corrector: VortexCorrector::new(Box::new(DirectSummation::new()), LossReading::default()),
         }
     }
 }

@@ -37,6 +37,8 @@ pub mod clustering;
 pub mod confinement;
 pub mod correction;
 pub mod correction_params;
+#[cfg(all(target_arch = "x86_64", not(feature = "f64")))]
+mod direct_avx512;
 pub mod full_biot_savart;
 pub mod loss_reading;
 pub mod mcvsph;
@@ -50,7 +52,7 @@ pub mod vorticity_loss;
 pub mod vrsph;
 
 pub use biot_savart::{
-    BiotSavartSummation, DirectSummation, LANES, MonteCarloBiotSavart, VortexParticles, VortexVolume,
+    BiotSavartSummation, DirectBuild, DirectSummation, LANES, MonteCarloBiotSavart, VortexParticles, VortexVolume,
 };
 pub use confinement::{VorticityConfinementModel, VorticityConfinementParams};
 pub use correction_params::{CorrectionSign, LossReading, VortexCorrectionParams};

@@ -80,7 +80,7 @@ impl Default for McvsphModel {
         Self {
             params: McvsphParams::default(),
             samples: None,
-            corrector: VortexCorrector::new(Box::new(DirectSummation), LossReading::default()),
+            corrector: VortexCorrector::new(Box::new(DirectSummation::new()), LossReading::default()),
         }
     }
 }

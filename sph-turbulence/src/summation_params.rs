@@ -79,7 +79,7 @@ impl SummationParams {
         self.validate(path)?;
         let tree = self.tree(path)?;
         Ok(match self.method {
-            SummationMethod::Direct => Box::new(DirectSummation),
+            SummationMethod::Direct => Box::new(DirectSummation::new()),
             SummationMethod::Tree => Box::new(tree),
             SummationMethod::Auto => Box::new(AutoSummation {
                 tree,
@@ -127,7 +127,7 @@ impl BiotSavartSummation for AutoSummation {
     fn velocities(&mut self, vortices: &VortexParticles, targets: &[Vec3], core_radius_m: Real, out: &mut [Vec3]) {
         match self.method_for(vortices.len()) {
             SummationMethod::Tree => self.tree.velocities(vortices, targets, core_radius_m, out),
-            _ => DirectSummation.velocities(vortices, targets, core_radius_m, out),
+            _ => DirectSummation::new().velocities(vortices, targets, core_radius_m, out),
         }
     }
 }
@@ -198,7 +198,7 @@ mod tests {
             let mut want = got.clone();
             auto.velocities(&vortices, &targets, 0.01, &mut got);
             if count < 100 {
-                DirectSummation.velocities(&vortices, &targets, 0.01, &mut want);
+                DirectSummation::new().velocities(&vortices, &targets, 0.01, &mut want);
             } else {
                 tree.velocities(&vortices, &targets, 0.01, &mut want);
             }

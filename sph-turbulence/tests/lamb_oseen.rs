@@ -85,7 +85,7 @@ fn straight_lamb_oseen_tube_gives_the_analytic_swirl() {
     // d / 10, 2.8 % at d / 4, 5.7 % at d / 2, 14 % at d (at r = 0.5 r_c).
     let core_radius = 0.1 * d;
     let mut u = vec![Vec3::zeros(); targets.len()];
-    DirectSummation.velocities(&vortices, &targets, core_radius as Real, &mut u);
+    DirectSummation::new().velocities(&vortices, &targets, core_radius as Real, &mut u);
     let mut worst: f64 = 0.0;
     for (ui, &(r, phi, u_theta)) in u.iter().zip(&expected) {
         let e_theta = Vec3::new(-phi.sin() as Real, phi.cos() as Real, 0.0);

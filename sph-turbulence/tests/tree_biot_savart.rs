@@ -89,7 +89,7 @@ fn targets_at_and_around(v: &VortexParticles, extra: usize, seed: u64) -> Vec<Ve
 
 /// The 1 % target of the default opening angle on a set, with the largest error printed.
 fn check_default(label: &str, v: &VortexParticles, targets: &[Vec3], eps: Real) {
-    let exact = run(&mut DirectSummation, v, targets, eps);
+    let exact = run(&mut DirectSummation::new(), v, targets, eps);
     let approx = run(&mut BarnesHutSummation::default(), v, targets, eps);
     let (rms, max) = errors(&approx, &exact);
     println!("{label}: relative RMS error {rms:.3e}, largest error {max:.3e} of the RMS velocity");
@@ -205,7 +205,7 @@ fn tree_gives_the_thin_vortex_ring_speed() {
         );
     }
     let targets: Vec<Vec3> = (0..n).map(|k| v.position(k)).collect();
-    let exact = run(&mut DirectSummation, &v, &targets, eps as Real);
+    let exact = run(&mut DirectSummation::new(), &v, &targets, eps as Real);
     let approx = run(&mut BarnesHutSummation::default(), &v, &targets, eps as Real);
     let mean_axial = |u: &[Vec3]| u.iter().map(|u| u.z as f64).sum::<f64>() / u.len() as f64;
     let expected = analytic_uniform_core(r_over_a) * gamma / (4.0 * std::f64::consts::PI * radius);
@@ -233,7 +233,7 @@ fn the_error_falls_with_the_opening_angle() {
     let v = clustered_set(3000, 6, 6);
     let targets = targets_at_and_around(&v, 1000, 7);
     let eps = 0.02;
-    let exact = run(&mut DirectSummation, &v, &targets, eps);
+    let exact = run(&mut DirectSummation::new(), &v, &targets, eps);
     let mut previous: Option<f64> = None;
     println!("theta | relative RMS error | largest / RMS velocity");
     for theta in [0.2, 0.3, 0.5, 0.7, 1.0] {
@@ -319,7 +319,7 @@ fn one_vortex_and_coincident_vortices_match_direct() {
     ];
     for (label, v) in [("one vortex", &one), ("100 at one point", &stack)] {
         for eps in [0.0, 0.05] {
-            let exact = run(&mut DirectSummation, v, &targets, eps);
+            let exact = run(&mut DirectSummation::new(), v, &targets, eps);
             let approx = run(&mut BarnesHutSummation::default(), v, &targets, eps);
             assert_eq!(
                 approx[0],
@@ -337,7 +337,7 @@ fn one_vortex_and_coincident_vortices_match_direct() {
 fn targets_on_vortices_without_a_core_give_no_nan() {
     let v = uniform_set(2000, 10);
     let targets = targets_at_and_around(&v, 0, 11);
-    let exact = run(&mut DirectSummation, &v, &targets, 0.0);
+    let exact = run(&mut DirectSummation::new(), &v, &targets, 0.0);
     let approx = run(&mut BarnesHutSummation::default(), &v, &targets, 0.0);
     assert!(approx.iter().all(|u| u.iter().all(|c| c.is_finite())));
     let (rms, _) = errors(&approx, &exact);
@@ -370,7 +370,7 @@ fn measure_error_and_time() {
     for (label, v, eps) in &sets {
         let targets = targets_at_and_around(v, 5000, 23);
         let t0 = std::time::Instant::now();
-        let exact = run(&mut DirectSummation, v, &targets, *eps);
+        let exact = run(&mut DirectSummation::new(), v, &targets, *eps);
         let t_direct = t0.elapsed().as_secs_f64();
         println!("{label}: direct {t_direct:.3} s");
         for quadrupole in [false, true] {
@@ -415,7 +415,7 @@ fn measure_benchmark_sizes() {
             v.push(targets[i], s * 1e-6);
         }
         let t0 = std::time::Instant::now();
-        let exact = run(&mut DirectSummation, &v, &targets, 0.02);
+        let exact = run(&mut DirectSummation::new(), &v, &targets, 0.02);
         let t_direct = t0.elapsed().as_secs_f64();
         println!("{vortex_count} x {target_count}: direct {t_direct:.3} s");
         for quadrupole in [false, true] {

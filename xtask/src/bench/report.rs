@@ -38,11 +38,14 @@ pub fn simd_in_use() -> String {
     let avx2 = sph_core::Avx2::detect().is_some();
     let avx512 = sph_core::Avx512::detect().is_some();
     let tree = sph_turbulence::BarnesHutSummation::default();
+    let direct = sph_turbulence::DirectSummation::new().build();
     format!(
-        "AVX2 builds {}; AVX-512 (F and VL) {}; the tree code's traversal runs its {} build",
+        "AVX2 builds {}; AVX-512 (F and VL) {}; the tree code's traversal runs its {} build, \
+         the direct Biot-Savart sum its {} build",
         if avx2 { "in use" } else { "off (portable code)" },
         if avx512 { "in use" } else { "not available or off" },
-        tree.build_name()
+        tree.build_name(),
+        direct.name()
     )
 }
 
