@@ -159,13 +159,19 @@ pub fn gradient(
     });
 }
 
-/// The largest Frobenius norm of `M_i^-1` with which [`renormalised_curl`] corrects a
-/// particle's gradient, `2 sqrt(6)`: the geometric mean of the norms for a half-filled
-/// support (`2 sqrt(3)`, a particle on a flat free surface, whose `M` is about `I / 2`) and
-/// a quarter-filled one (`4 sqrt(3)`, an edge of the surface). Flat surfaces are corrected;
-/// edges, thin sheets and splashes, where `M` is near singular, keep the plain curl, and no
-/// direction is amplified more than about 4.9 times.
-pub const RENORMALISATION_MAX_INVERSE_NORM: Real = 4.898_979_5;
+/// The Frobenius norm of `M_i^-1` up to which [`renormalised_curl`] applies the full
+/// correction, `2 sqrt(6)` (about 4.9; no direction is then amplified more than that). The
+/// bulk has `sqrt(3)` (`M` about `I`); measured on a jittered block of fluid over a wall
+/// (the unit test below): 2.1 to 3.2 on its free faces, 2.5 to 4.9 on its edges, 3.4 to 6.1
+/// at its corners (2.43 on a flat surface of the regular lattice, whose `M` is about
+/// `diag(1, 1, 1/2)`).
+pub const RENORMALISATION_FULL_INVERSE_NORM: Real = 4.898_979_5;
+
+/// The norm of `M_i^-1` from which [`renormalised_curl`] keeps the plain curl, twice
+/// [`RENORMALISATION_FULL_INVERSE_NORM`]; in between the two curls are blended linearly in
+/// the norm, so that the curl changes continuously as a particle's support empties (a hard
+/// switch would make `|omega|` jump, and a force normalised by `grad |omega|` follow it).
+pub const RENORMALISATION_PLAIN_INVERSE_NORM: Real = 2.0 * RENORMALISATION_FULL_INVERSE_NORM;
 
 /// The curl of the renormalised gradient (Randles and Libersky 1996; Bonet and Lok 1999):
 /// `(curl A)_i = axial(G_i M_i^-1)` with `G_i = sum_j V_j (A_j - A_i) (x) grad W_ij` (the sums
@@ -175,9 +181,11 @@ pub const RENORMALISATION_MAX_INVERSE_NORM: Real = 4.898_979_5;
 /// of every linear field, a rigid motion included, is exact wherever `M_i` is inverted, next
 /// to walls as in the bulk, whereas the plain [`curl`] reads it times the local identity
 /// factor (1.01 to 1.02 in the bulk, up to 10 % off in the first layer at a wall of a
-/// disordered flow). Where `M_i` has no inverse or its inverse's norm exceeds
-/// [`RENORMALISATION_MAX_INVERSE_NORM`] the plain sums are used (`M_i = I`). Same sign
-/// convention as [`curl`] (+curl).
+/// disordered flow). Where `M_i` is near singular (sheets, splashes, nearly isolated
+/// particles) the correction fades out: full up to [`RENORMALISATION_FULL_INVERSE_NORM`] of
+/// `|M_i^-1|`, the plain curl (`M_i = I`) from [`RENORMALISATION_PLAIN_INVERSE_NORM`] or
+/// where `M_i` has no inverse, linear in the norm between. Same sign convention as [`curl`]
+/// (+curl).
 pub fn renormalised_curl(
     fluid: &Fluid,
     nb: &Neighborhood,
@@ -205,12 +213,23 @@ pub fn renormalised_curl(
                 m += (positions[b] - xi) * wt;
             }
         }
-        if let Some(inverse) = m.try_inverse()
-            && inverse.norm() <= RENORMALISATION_MAX_INVERSE_NORM
-        {
-            g *= inverse;
-        }
-        *o = Vec3::new(g[(2, 1)] - g[(1, 2)], g[(0, 2)] - g[(2, 0)], g[(1, 0)] - g[(0, 1)]);
+        let axial = |g: &Mat3| Vec3::new(g[(2, 1)] - g[(1, 2)], g[(0, 2)] - g[(2, 0)], g[(1, 0)] - g[(0, 1)]);
+        let plain = axial(&g);
+        *o = match m.try_inverse() {
+            Some(inverse) => {
+                let norm = inverse.norm();
+                let (full, none) = (RENORMALISATION_FULL_INVERSE_NORM, RENORMALISATION_PLAIN_INVERSE_NORM);
+                if norm <= full {
+                    axial(&(g * inverse))
+                } else if norm < none {
+                    let s = (none - norm) / (none - full);
+                    axial(&(g * inverse)) * s + plain * (1.0 - s)
+                } else {
+                    plain
+                }
+            }
+            None => plain,
+        };
     });
 }
 
@@ -449,8 +468,8 @@ mod tests {
         curl(&f, &nb, &f.velocities, Some(walls), &mut plain);
         let exact = omega * 2.0;
         // Two columns in from the block's side faces, every layer from the plate to the free
-        // top (a half-filled support, M about I / 2): the edges and corners of the block,
-        // whose supports are a quarter or an eighth filled, keep the plain curl.
+        // top (M about diag(1, 1/2, 1) there): the correction is full. (The block's edges and
+        // corners, with norms of M^-1 up to about 6, are partly blended with the plain curl.)
         let columns: Vec<usize> = (0..f.len())
             .filter(|&i| {
                 [0, 2]
@@ -468,28 +487,119 @@ mod tests {
         assert!(worst(&plain) > 0.1, "plain: {}", worst(&plain));
     }
 
-    /// Two isolated particles have a rank-one moment matrix: the plain sums are used, finite.
+    /// Fluid at rest over a plate sliding at 1 m/s: the wall terms enter G (and M), so the first
+    /// layers read the shear, like the plain curl does and with its sign; over a free-slip
+    /// plate (friction weight 0) neither curl reads anything.
+    #[test]
+    fn renormalised_curl_sees_a_sliding_wall_only_with_friction() {
+        use crate::boundary::StaticMotion;
+        let (r, d): (Real, Real) = (0.01, 0.02);
+        let mut f = Fluid::new(r, 1000.0);
+        for a in 0..8 {
+            for b in 0..5 {
+                for c in 0..8 {
+                    f.push(Vec3::new(a as Real, b as Real + 1.0, c as Real) * d, Vec3::zeros());
+                }
+            }
+        }
+        let plate: Vec<Vec3> = (-2..10)
+            .flat_map(|a| (-2..10).map(move |c| Vec3::new(a as Real, 0.0, c as Real) * d))
+            .collect();
+        let mut boundary = Boundary::new();
+        let volumes = vec![d * d * d; plate.len()];
+        boundary.add_body("plate", plate, volumes, Box::new(StaticMotion), 0.0);
+        boundary.velocities.fill(Vec3::new(1.0, 0.0, 0.0));
+        let kernel = CubicSpline::for_particle_radius(r);
+        let mut nb = Neighborhood::new();
+        nb.update(&f.positions, &boundary.positions, &kernel);
+        compute_densities(&mut f, &boundary, &nb, kernel.w_zero());
+        let first_layer: Vec<usize> = (0..f.len())
+            .filter(|&i| {
+                (f.positions[i].y / d).round() == 1.0
+                    && [0, 2]
+                        .iter()
+                        .all(|&a| (2..=5).contains(&((f.positions[i][a] / d).round() as i32)))
+            })
+            .collect();
+        assert_eq!(first_layer.len(), 16);
+        let read = |boundary: &Boundary| {
+            let walls = BoundaryField::velocities(boundary);
+            let (mut c, mut p) = (vec![Vec3::zeros(); f.len()], vec![Vec3::zeros(); f.len()]);
+            renormalised_curl(&f, &nb, &f.velocities, Some((walls, &boundary.positions)), &mut c);
+            curl(&f, &nb, &f.velocities, Some(walls), &mut p);
+            (c, p)
+        };
+        let (c, p) = read(&boundary);
+        for &i in &first_layer {
+            // u = (U, 0, 0) at the wall below: du_x/dy < 0, so curl_z = -du_x/dy > 0.
+            assert!(c[i].z > 10.0 && p[i].z > 10.0, "{i}: {:?} / {:?}", c[i], p[i]);
+            assert!(c[i].x.abs() + c[i].y.abs() < 1e-3 * c[i].z, "{i}: {:?}", c[i]);
+        }
+        let n = boundary.len();
+        boundary.set_body_friction(0, &vec![0.0; n]).unwrap();
+        let (c, p) = read(&boundary);
+        assert!(c.iter().chain(&p).all(|w| w.norm() < 1e-4), "free slip");
+    }
+
+    /// Where the support is near singular the correction fades out: two particles (`M` of rank
+    /// one, no inverse) and a sheet one particle thick with one particle slightly out of its
+    /// plane (`M` invertible, its inverse's norm beyond [`RENORMALISATION_PLAIN_INVERSE_NORM`])
+    /// read the plain curl, finite. (A few neighbours spread in all directions are not such a
+    /// case: their large volumes `m / rho` make `M` about `I` again.)
     #[test]
     fn renormalised_curl_falls_back_where_the_support_is_empty() {
         let r: Real = 0.01;
-        let mut f = Fluid::new(r, 1000.0);
-        f.push(Vec3::zeros(), Vec3::new(0.0, 1.0, 0.0));
-        f.push(Vec3::new(0.02, 0.0, 0.0), Vec3::new(0.0, -1.0, 0.0));
         let kernel = CubicSpline::for_particle_radius(r);
-        let mut nb = Neighborhood::new();
-        nb.update(&f.positions, &[], &kernel);
-        compute_densities(&mut f, &Boundary::new(), &nb, kernel.w_zero());
-        let (mut corrected, mut plain) = (vec![Vec3::zeros(); 2], vec![Vec3::zeros(); 2]);
-        renormalised_curl(&f, &nb, &f.velocities, None, &mut corrected);
-        curl(&f, &nb, &f.velocities, None, &mut plain);
-        for i in 0..2 {
-            assert!(corrected[i].iter().all(|c| c.is_finite()));
-            assert!(
-                (corrected[i] - plain[i]).norm() <= 1e-6 * plain[i].norm(),
-                "{i}: {:?} vs {:?}",
-                corrected[i],
-                plain[i]
-            );
+        let cases: [Vec<Vec3>; 2] = [
+            vec![Vec3::zeros(), Vec3::new(0.02, 0.0, 0.0)],
+            // A sheet one particle thick, one neighbour 0.4 mm out of its plane.
+            vec![
+                Vec3::zeros(),
+                Vec3::new(0.02, 0.0, 0.0),
+                Vec3::new(-0.02, 0.0, 0.0),
+                Vec3::new(0.0, 0.02, 0.0),
+                Vec3::new(0.0, -0.02, 0.0),
+                Vec3::new(0.012, 0.011, 0.0004),
+            ],
+        ];
+        for positions in cases {
+            let mut f = Fluid::new(r, 1000.0);
+            for (k, p) in positions.iter().enumerate() {
+                f.push(
+                    *p,
+                    Vec3::new((k as Real).sin(), (2.0 * k as Real).cos(), 0.5 * k as Real),
+                );
+            }
+            let mut nb = Neighborhood::new();
+            nb.update(&f.positions, &[], &kernel);
+            compute_densities(&mut f, &Boundary::new(), &nb, kernel.w_zero());
+            // The centre particle's moment matrix, for the record of what the case exercises.
+            let mut m = Mat3::zeros();
+            for k in nb.fluid.range(0) {
+                let j = nb.fluid.indices[k] as usize;
+                m += (f.positions[j] - f.positions[0]) * (nb.fluid.gradients[k] * f.volumes[j]).transpose();
+            }
+            if let Some(inverse) = m.try_inverse() {
+                assert!(
+                    inverse.norm() >= RENORMALISATION_PLAIN_INVERSE_NORM,
+                    "norm {}",
+                    inverse.norm()
+                );
+            }
+            let n = f.len();
+            let (mut corrected, mut plain) = (vec![Vec3::zeros(); n], vec![Vec3::zeros(); n]);
+            renormalised_curl(&f, &nb, &f.velocities, None, &mut corrected);
+            curl(&f, &nb, &f.velocities, None, &mut plain);
+            assert!(plain[0].norm() > 0.0);
+            for i in 0..n {
+                assert!(corrected[i].iter().all(|c| c.is_finite()));
+                assert!(
+                    (corrected[i] - plain[i]).norm() <= 1e-6 * plain[i].norm(),
+                    "{i}: {:?} vs {:?}",
+                    corrected[i],
+                    plain[i]
+                );
+            }
         }
     }
 }

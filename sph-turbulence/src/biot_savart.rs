@@ -18,9 +18,10 @@ use rayon::prelude::*;
 use sph_core::real::PI;
 use sph_core::{Avx2, Avx512, CubicSpline, Fluid, Neighborhood, Real, SimError, Vec3};
 
-/// The block width of the direct sum: 8 lanes of f32 fill one AVX2 register. The
-/// accumulation order depends only on this constant, never on the instruction set, so the
-/// result is bit-identical on every x86-64 machine and for any thread count.
+/// The block width of the portable and AVX2 direct sum: 8 lanes of f32 fill one AVX2 register.
+/// Their accumulation order depends only on this constant, so those two builds give the same
+/// bits on every x86-64 machine and for any thread count ([`DirectSummation`]'s AVX-512
+/// kernel is the exception, documented there). Vortex arrays are padded to a multiple of it.
 pub const LANES: usize = 8;
 
 /// Targets per parallel work item of the direct sum.
@@ -180,11 +181,14 @@ pub trait BiotSavartSummation: Send + Sync + std::fmt::Debug {
 ///   one Newton step, with fused multiply-adds. Intel's dividers are 256 bits wide, so a
 ///   512-bit division and square root take twice as long as 256-bit ones and the portable
 ///   form gains nothing from the wider registers; the estimate runs on the multiply-add
-///   units. Its velocities differ from the portable build's by a few units in the last place
-///   of f32 (a relative RMS difference of about `1e-7`, bounded at `1e-5` in the tests), so its
-///   results are the same for any thread count on one machine but not bit-identical to
-///   another machine's portable or AVX2 results. [`DirectSummation::portable`] and
-///   `SPH_DISABLE_SIMD` give the portable build.
+///   units. Its velocities differ from the portable build's at round-off level (a relative
+///   RMS difference of about `1e-7`; tested below `1e-6`, and below `1e-5` of the largest
+///   velocity at every target, the 16-lane sum of cancelling terms differing most where the
+///   velocity is small), so its results are the same for any thread count on one machine but
+///   not bit-identical to another machine's portable or AVX2 results.
+///   [`DirectSummation::portable`] and [`DirectSummation::at_most_avx2`] keep the portable
+///   bits in code; in a scene (whose `summation` block builds [`DirectSummation::new`]) only
+///   `SPH_DISABLE_SIMD` does.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct DirectSummation {
     build: Option<DirectBuild>,
@@ -262,8 +266,10 @@ impl BiotSavartSummation for DirectSummation {
     }
 }
 
-/// The direct sum with the given build.
+/// The direct sum with the given build, over arrays padded to a multiple of [`LANES`] (as
+/// [`VortexParticles::arrays`] gives them: every build then sums the same vortices).
 fn direct_sum(v: VortexArrays<'_>, targets: &[Vec3], core_radius_m: Real, out: &mut [Vec3], build: DirectBuild) {
+    debug_assert!(v.x.len().is_multiple_of(LANES), "vortex arrays padded to {LANES}");
     let eps2 = core_radius_m * core_radius_m;
     out.par_chunks_mut(TARGET_CHUNK)
         .zip(targets.par_chunks(TARGET_CHUNK))
@@ -595,8 +601,9 @@ mod tests {
 
     /// The AVX-512 build (where this CPU has it) against the portable one: a relative RMS
     /// difference of the velocities below 1e-6 and no velocity more than 1e-5 of the largest
-    /// off, for vortex counts that leave every remainder of 16, with and without a core, and
-    /// with targets on vortices (whose own term must vanish in both).
+    /// off, for vortex counts whose padded arrays (multiples of 8) leave both remainders of
+    /// 16 (0 and 8) and a single block, with and without a core, and with targets on vortices
+    /// (whose own term must vanish in both).
     #[test]
     fn every_build_agrees_with_the_portable_one() {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(5);

@@ -1,13 +1,14 @@
 //! Vorticity confinement (Fedkiw, Stam and Jensen 2001; for SPH, Macklin and Mueller 2013;
 //! `docs/methods.md` section 9):
 //!
-//! `omega_i = curl(v)_i`, `eta_i = sum_j V_j (|omega_j| - |omega_i|) grad W_ij` (about
+//! `omega_i = curl(v)_i` (renormalised, below), `eta_i = sum_j V_j (|omega_j| - |omega_i|) grad W_ij` (about
 //! `grad |omega|`), `N_i = eta_i / |eta_i|` (0 where `eta_i = 0`), and
 //! `a_i += epsilon N_i x omega_i`.
 //!
 //! `N` points toward the vortex core, so `N x omega` runs along the swirl and the force
-//! accelerates it (SPlisHSPlasH's version has the opposite sign). `docs/methods.md` writes
-//! `eta_i = sum_j V_j |omega_j| grad W_ij`; we use the difference form, the same gradient in
+//! accelerates it (SPlisHSPlasH's version has the opposite sign). The original plan
+//! (`docs/methods.md` section 9) had `eta_i = sum_j V_j |omega_j| grad W_ij`; we use the
+//! difference form, the same gradient in
 //! the continuum, because the plain form adds `|omega_i| sum_j V_j grad W_ij`, which at a
 //! free surface points into the fluid for any rotating flow and, being normalised, would
 //! drive a spurious full-strength tangential force there.
