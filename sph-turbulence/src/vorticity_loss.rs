@@ -38,7 +38,9 @@ pub const VORTICITY_LOSS_FIELD: &str = "vorticity_loss";
 #[derive(Clone, Debug, Default)]
 pub struct VorticityLoss {
     omega_n: Vec<Vec3>,
-    grad_u_bar: Vec<Mat3>,
+    /// `(grad u_bar) omega_n`, the stretching term (1/s^2), formed in pass 1 where both are
+    /// known (a vector per particle instead of the 3 x 3 gradient).
+    stretching: Vec<Vec3>,
     curl_u_bar: Vec<Vec3>,
     omega_next: Vec<Vec3>,
     loss: Vec<Vec3>,
@@ -81,7 +83,7 @@ impl VorticityLoss {
     ) -> &[Vec3] {
         let n = fluid.len();
         self.omega_n.resize(n, Vec3::zeros());
-        self.grad_u_bar.resize(n, Mat3::zeros());
+        self.stretching.resize(n, Vec3::zeros());
         self.curl_u_bar.resize(n, Vec3::zeros());
         self.omega_next.resize(n, Vec3::zeros());
         self.loss.resize(n, Vec3::zeros());
@@ -99,9 +101,9 @@ impl VorticityLoss {
         let vol = &fluid.volumes;
         self.omega_n
             .par_iter_mut()
-            .zip(self.grad_u_bar.par_iter_mut().zip(self.curl_u_bar.par_iter_mut()))
+            .zip(self.stretching.par_iter_mut().zip(self.curl_u_bar.par_iter_mut()))
             .enumerate()
-            .for_each(|(i, (omega, (grad, curl_bar)))| {
+            .for_each(|(i, (omega, (stretch, curl_bar)))| {
                 let (ui, ai) = (u[i], a[i]);
                 let (mut gu, mut ga) = (Mat3::zeros(), Mat3::zeros());
                 let r = nb.fluid.range(i);
@@ -122,14 +124,15 @@ impl VorticityLoss {
                 }
                 let w = axial(&gu);
                 *omega = w;
-                *grad = gu + (ga - ai * wall_sum.transpose()) * dt;
+                let grad_u_bar: Mat3 = gu + (ga - ai * wall_sum.transpose()) * dt;
+                *stretch = grad_u_bar * w;
                 *curl_bar = w + axial(&ga) * dt;
             });
 
         // Pass 2: lap(omega_n) (sph-core's `laplacian_at`), and with it, per particle,
         // omega_next = omega_n + dt ((grad u_bar) omega_n + nu lap omega_n) and the loss
         // omega_next - curl(u_bar).
-        let (omega, grad, curl_bar) = (&self.omega_n, &self.grad_u_bar, &self.curl_u_bar);
+        let (omega, stretching, curl_bar) = (&self.omega_n, &self.stretching, &self.curl_u_bar);
         let h = kernel.support_radius();
         self.omega_next
             .par_iter_mut()
@@ -137,7 +140,7 @@ impl VorticityLoss {
             .enumerate()
             .for_each(|(i, (next, l))| {
                 let lap = laplacian_at(i, fluid, nb, omega, h);
-                *next = omega[i] + (grad[i] * omega[i] + lap * viscosity_m2_s) * dt;
+                *next = omega[i] + (stretching[i] + lap * viscosity_m2_s) * dt;
                 *l = *next - curl_bar[i];
             });
         &self.loss

@@ -69,6 +69,9 @@ struct Point {
     mean_density_iterations: f64,
     mean_divergence_iterations: f64,
     peak_rss_bytes: u64,
+    /// The resident size before the scene was built (the binary, its libraries, the thread
+    /// pool), bytes.
+    start_rss_bytes: u64,
     /// Mean ms per step of each phase, in the order of [`PHASE_NAMES`].
     phase_ms: Vec<f64>,
 }
@@ -80,6 +83,11 @@ impl Point {
 
     fn bytes_per_fluid_particle(&self) -> f64 {
         self.peak_rss_bytes as f64 / self.fluid_particles.max(1) as f64
+    }
+
+    /// The peak over the fluid particles, less what the process held before the scene.
+    fn scene_bytes_per_fluid_particle(&self) -> f64 {
+        self.peak_rss_bytes.saturating_sub(self.start_rss_bytes) as f64 / self.fluid_particles.max(1) as f64
     }
 
     fn wall_s_per_simulated_s(&self) -> f64 {
@@ -101,6 +109,7 @@ impl Point {
                 "mean_density_iterations": self.mean_density_iterations,
                 "mean_divergence_iterations": self.mean_divergence_iterations,
                 "peak_rss_bytes": self.peak_rss_bytes,
+                "start_rss_bytes": self.start_rss_bytes,
                 "phase_ms": self.phase_ms,
             })
         )
@@ -120,6 +129,7 @@ impl Point {
             mean_density_iterations: v["mean_density_iterations"].as_f64()?,
             mean_divergence_iterations: v["mean_divergence_iterations"].as_f64()?,
             peak_rss_bytes: v["peak_rss_bytes"].as_u64()?,
+            start_rss_bytes: v["start_rss_bytes"].as_u64()?,
             phase_ms: v["phase_ms"]
                 .as_array()?
                 .iter()
@@ -131,11 +141,16 @@ impl Point {
 
 /// The peak resident size of this process (bytes), from `VmHWM` (Linux); 0 elsewhere.
 fn peak_rss_bytes() -> u64 {
+    process_status_bytes("VmHWM:")
+}
+
+/// A size (bytes) of `/proc/self/status` (Linux), such as `VmHWM:` or `VmRSS:`; 0 elsewhere.
+fn process_status_bytes(key: &str) -> u64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {
             s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
+                .find(|l| l.starts_with(key))
                 .and_then(|l| l.split_whitespace().nth(1))
                 .and_then(|kb| kb.parse::<u64>().ok())
         })
@@ -226,6 +241,8 @@ fn run_point(spec: &str, warmup: u64) -> Result<Point, SceneError> {
     scene.pressure = MethodSpec::named("dfsph");
     scene.turbulence = MethodSpec::named(model);
     let registry = MethodRegistry::with_builtins();
+    // Inside the thread pool's `install`: its threads already count as the process's own.
+    let start_rss_bytes = process_status_bytes("VmRSS:");
     let started = Instant::now();
     let mut built = build_scene(&scene, &registry)?;
     let build_s = started.elapsed().as_secs_f64();
@@ -258,6 +275,7 @@ fn run_point(spec: &str, warmup: u64) -> Result<Point, SceneError> {
         mean_density_iterations: density_its / k,
         mean_divergence_iterations: divergence_its / k,
         peak_rss_bytes: peak_rss_bytes(),
+        start_rss_bytes,
         phase_ms: phase_ms.iter().map(|t| t / k).collect(),
     })
 }
@@ -273,19 +291,20 @@ fn format_table(args: &ScalingArgs, threads: usize, points: &[Point]) -> String 
     let _ = writeln!(
         s,
         "Peak memory is the process's peak resident size (binary, particles, boundary, pair lists and \
-         buffers) over its fluid particles. The wall time per simulated second is extrapolated from the \
+         buffers) over its fluid particles; the column after it leaves out what the process held before \
+         the scene was built (the binary, its libraries and the thread pool: the `start MB`). The wall time per simulated second is extrapolated from the \
          timed steps' mean time step: the first steps of a dam break take longer steps than its average, \
          so it is a lower bound for a whole run.\n"
     );
     let _ = writeln!(
         s,
-        "| scene | model | fluid particles | boundary particles | build s | density it. | divergence it. | ms / step | ns / particle-step | peak MB | bytes / fluid particle | mean dt ms | wall s / simulated s (extrapolated) |"
+        "| scene | model | fluid particles | boundary particles | build s | density it. | divergence it. | ms / step | ns / particle-step | peak MB | bytes / fluid particle | start MB | scene bytes / fluid particle | mean dt ms | wall s / simulated s (extrapolated) |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for p in points {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0} | {:.0} | {:.3} | {:.1} |",
+            "| {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0} | {:.0} | {:.1} | {:.0} | {:.3} | {:.1} |",
             p.scene,
             p.model,
             p.fluid_particles,
@@ -297,6 +316,8 @@ fn format_table(args: &ScalingArgs, threads: usize, points: &[Point]) -> String 
             p.ns_per_particle_step(),
             p.peak_rss_bytes as f64 / 1e6,
             p.bytes_per_fluid_particle(),
+            p.start_rss_bytes as f64 / 1e6,
+            p.scene_bytes_per_fluid_particle(),
             p.mean_dt_s * 1e3,
             p.wall_s_per_simulated_s()
         );
@@ -333,11 +354,15 @@ fn format_table(args: &ScalingArgs, threads: usize, points: &[Point]) -> String 
             .iter()
             .fold((f64::INFINITY, 0.0_f64), |(l, h), &t| (l.min(t), h.max(t)));
         let worst_mem = rows.iter().map(|p| p.bytes_per_fluid_particle()).fold(0.0, f64::max);
+        let worst_scene_mem = rows
+            .iter()
+            .map(|p| p.scene_bytes_per_fluid_particle())
+            .fold(0.0, f64::max);
         let _ = writeln!(
             s,
             "- DFSPH / {model}, dam-break-cube from 30 k up: time per particle-step from {lo:.1} to {hi:.1} ns \
              (spread {:.0} %, bound 20 %: {}); peak memory at most {worst_mem:.0} bytes per fluid particle \
-             (bound 1024: {})",
+             (bound 1024: {}; {worst_scene_mem:.0} without the process's start)",
             (hi / lo - 1.0) * 100.0,
             if hi <= 1.2 * lo { "holds" } else { "**missed**" },
             if worst_mem <= 1024.0 { "holds" } else { "**missed**" },
