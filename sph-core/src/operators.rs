@@ -161,10 +161,10 @@ pub fn gradient(
 
 /// The Frobenius norm of `M_i^-1` up to which [`renormalised_curl`] applies the full
 /// correction, `2 sqrt(6)` (about 4.9; no direction is then amplified more than that). The
-/// bulk has `sqrt(3)` (`M` about `I`); measured on a jittered block of fluid over a wall
-/// (the unit test below): 2.1 to 3.2 on its free faces, 2.5 to 4.9 on its edges, 3.4 to 6.1
-/// at its corners (2.43 on a flat surface of the regular lattice, whose `M` is about
-/// `diag(1, 1, 1/2)`).
+/// bulk has `sqrt(3)` (`M` about `I`); on a jittered block of fluid over a wall like the
+/// unit test's (computed in a review): 2.1 to 3.2 on its free faces, 2.5 to 4.9 on its edges,
+/// 3.4 to 6.1 at its corners (2.43 on a flat surface of the regular lattice, whose `M` is
+/// about `diag(1, 1, 1/2)`).
 pub const RENORMALISATION_FULL_INVERSE_NORM: Real = 4.898_979_5;
 
 /// The norm of `M_i^-1` from which [`renormalised_curl`] keeps the plain curl, twice
