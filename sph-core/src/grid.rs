@@ -61,36 +61,7 @@ impl UniformGrid {
             *k = (c[0] + dims_c[0] * (c[1] + dims_c[1] * c[2])) as u32;
         });
 
-        self.cell_start.clear();
-        // Twice the cells when growing: a spreading fluid's bounding box grows step by step,
-        // and the grid should not reallocate at each of them.
-        if num_cells + 1 > self.cell_start.capacity() {
-            self.cell_start.reserve(2 * (num_cells + 1));
-        }
-        self.cell_start.resize(num_cells + 1, 0);
-        for &k in &self.keys {
-            self.cell_start[k as usize + 1] += 1;
-        }
-        for c in 0..num_cells {
-            self.cell_start[c + 1] += self.cell_start[c];
-        }
-        self.sorted.resize(n, 0);
-        // Stable scatter: a cursor per cell, reusing `keys`' order.
-        let mut cursor_base = std::mem::take(&mut self.cell_start);
-        {
-            // Use the sorted array as output; cursors advance in the starts array copy.
-            for (i, &k) in self.keys.iter().enumerate() {
-                let slot = &mut cursor_base[k as usize];
-                self.sorted[*slot as usize] = i as u32;
-                *slot += 1;
-            }
-        }
-        // After the scatter cursor_base[c] == old start[c + 1]; shift back to recover starts.
-        for c in (1..=num_cells).rev() {
-            cursor_base[c] = cursor_base[c - 1];
-        }
-        cursor_base[0] = 0;
-        self.cell_start = cursor_base;
+        counting_sort(&self.keys, num_cells, &mut self.cell_start, &mut self.sorted);
     }
 
     /// Makes room for a lattice of `cells` cells without reallocating (the fluid grid takes
@@ -194,6 +165,38 @@ impl UniformGrid {
 /// bisection between 1 and the closed-form bound `k_max = ceil(e_max / (c (M^(1/3) - 1))) + 1`,
 /// at which every axis has at most `M^(1/3)` cells: at most about 64 evaluations, whatever the
 /// extent (a particle far away, or a non-finite extent, costs no more than a compact scene).
+/// A stable counting sort of the items `0..keys.len()` by their keys (each below `buckets`),
+/// in compressed-row form: `order[start[b]..start[b + 1]]` are the items with key `b`, in
+/// increasing order. `start` is cleared and filled (`buckets + 1` entries; its capacity grows
+/// to twice what it needs when it grows, so that a slowly growing bucket count reallocates a
+/// logarithmic number of times) and `order` resized to the item count; nothing else is
+/// allocated. Used by the grid and by sph-turbulence's nearest-sample cells.
+pub fn counting_sort(keys: &[u32], buckets: usize, start: &mut Vec<u32>, order: &mut Vec<u32>) {
+    start.clear();
+    if buckets + 1 > start.capacity() {
+        start.reserve(2 * (buckets + 1));
+    }
+    start.resize(buckets + 1, 0);
+    for &k in keys {
+        start[k as usize + 1] += 1;
+    }
+    for b in 0..buckets {
+        start[b + 1] += start[b];
+    }
+    order.resize(keys.len(), 0);
+    // Scatter with `start[b]` as bucket b's cursor; afterwards `start[b]` holds the old
+    // `start[b + 1]`, so one shift restores the starts.
+    for (i, &k) in keys.iter().enumerate() {
+        let slot = &mut start[k as usize];
+        order[*slot as usize] = i as u32;
+        *slot += 1;
+    }
+    for b in (1..=buckets).rev() {
+        start[b] = start[b - 1];
+    }
+    start[0] = 0;
+}
+
 fn cell_size_for(extent: Vec3, min_cell: Real, max_cells: usize) -> (Real, [usize; 3]) {
     let dims_for = |cell: Real| {
         let d = |e: Real| ((e / cell).floor() as usize).saturating_add(1);

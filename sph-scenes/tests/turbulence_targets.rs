@@ -60,8 +60,12 @@ fn still_none() -> &'static StillWaterOutcome {
 }
 
 fn still_water_case(prefix: &str) {
-    let m = model(prefix);
-    let out = run_still_water(&MethodRegistry::with_builtins(), &m, &StillWaterOptions::default())
+    still_water_of(&model(prefix));
+}
+
+/// Still water with `m`, checked against none's.
+fn still_water_of(m: &ModelUnderTest) {
+    let out = run_still_water(&MethodRegistry::with_builtins(), m, &StillWaterOptions::default())
         .unwrap_or_else(|e| panic!("{}: {e}", m.label));
     let none = still_none();
     eprintln!("still water / {}: {out:?}", m.label);
@@ -120,14 +124,8 @@ fn cluster_models() -> Vec<ModelUnderTest> {
 /// variance: `docs/methods.md` section 10.1).
 #[test]
 fn still_water_mcvsph_cluster_every_reading() {
-    let none = still_none();
     for m in cluster_models() {
-        let out = run_still_water(&MethodRegistry::with_builtins(), &m, &StillWaterOptions::default())
-            .unwrap_or_else(|e| panic!("{}: {e}", m.label));
-        assert_checks(
-            &format!("still water / {} against none", m.label),
-            &still_water_checks(&out, none),
-        );
+        still_water_of(&m);
     }
 }
 
@@ -173,8 +171,12 @@ fn rotation_none() -> &'static RigidRotationOutcome {
 }
 
 fn rotation_case(prefix: &str) {
-    let m = model(prefix);
-    let out = run_rigid_rotation(&MethodRegistry::with_builtins(), &m, &RigidRotationOptions::default())
+    rotation_of(&model(prefix));
+}
+
+/// Rigid rotation with `m`, checked against none's.
+fn rotation_of(m: &ModelUnderTest) {
+    let out = run_rigid_rotation(&MethodRegistry::with_builtins(), m, &RigidRotationOptions::default())
         .unwrap_or_else(|e| panic!("{}: {e}", m.label));
     let none = rotation_none();
     eprintln!("rigid rotation / {}: {out:?}", m.label);
@@ -211,15 +213,8 @@ fn rigid_rotation_mcvsph_full_strength() {
 
 #[test]
 fn rigid_rotation_mcvsph_cluster_every_reading() {
-    let none = rotation_none();
     for m in cluster_models() {
-        let out = run_rigid_rotation(&MethodRegistry::with_builtins(), &m, &RigidRotationOptions::default())
-            .unwrap_or_else(|e| panic!("{}: {e}", m.label));
-        eprintln!("rigid rotation / {}: {out:?}", m.label);
-        assert_checks(
-            &format!("rigid rotation / {} against none", m.label),
-            &rigid_rotation_checks(&out, none),
-        );
+        rotation_of(&m);
     }
 }
 

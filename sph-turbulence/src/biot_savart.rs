@@ -588,7 +588,7 @@ mod tests {
             .collect();
         let mut a = vec![Vec3::zeros(); targets.len()];
         let mut b = vec![Vec3::zeros(); targets.len()];
-        direct_sum(v.arrays(), &targets, 0.02, &mut a, DirectBuild::Portable);
+        direct_sum(v.arrays(), &targets, 0.02, &mut a, DirectSummation::portable().build());
         direct_sum(
             v.arrays(),
             &targets,

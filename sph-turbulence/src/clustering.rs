@@ -27,6 +27,7 @@
 //! over each cell's members in particle order: the result is the same for any thread count.
 
 use rayon::prelude::*;
+use sph_core::grid::counting_sort;
 use sph_core::{Fluid, Real, Vec3};
 
 /// The most grid cells along one axis of the sample grid: a fluid spread far beyond its
@@ -76,8 +77,8 @@ pub struct NearestSampleCells {
     candidates: Vec<(Real, u32)>,
     /// Per slot, the cell's centre (m).
     slot_centres: Vec<Vec3>,
-    /// A fill cursor of the counting sorts.
-    cursor: Vec<u32>,
+    /// Each sample's grid cell (the keys of the samples' counting sort).
+    sample_cells: Vec<u32>,
     /// The sample nearest to each fluid particle (index into the samples).
     nearest: Vec<u32>,
     /// CSR of the fluid particles by nearest sample, in particle order.
@@ -140,24 +141,8 @@ impl NearestSampleCells {
                 *q = if best.1 == u32::MAX { 0 } else { best.1 };
             });
         self.nearest = nearest;
-        // Members by sample, in particle order (a counting sort).
-        let count = samples.len();
-        self.member_start.clear();
-        self.member_start.resize(count + 1, 0);
-        for &q in &self.nearest {
-            self.member_start[q as usize + 1] += 1;
-        }
-        for q in 0..count {
-            self.member_start[q + 1] += self.member_start[q];
-        }
-        self.members.resize(n, 0);
-        resize_with_headroom(&mut self.cursor, count, 0);
-        self.cursor.copy_from_slice(&self.member_start[..count]);
-        for (i, &q) in self.nearest.iter().enumerate() {
-            let slot = &mut self.cursor[q as usize];
-            self.members[*slot as usize] = i as u32;
-            *slot += 1;
-        }
+        // Members by sample, in particle order.
+        counting_sort(&self.nearest, samples.len(), &mut self.member_start, &mut self.members);
     }
 
     /// The cells holding fluid and, for each, the samples that can be nearest to one of its
@@ -368,7 +353,6 @@ impl NearestSampleCells {
         for v in [
             &mut self.cell_start,
             &mut self.cell_slot,
-            &mut self.cursor,
             &mut self.slot_cells,
             &mut self.candidate_count,
         ] {
@@ -382,23 +366,12 @@ impl NearestSampleCells {
         if self.slot_centres.capacity() < expected {
             self.slot_centres.reserve(expected - self.slot_centres.len());
         }
-        resize_with_headroom(&mut self.cell_start, cells + 1, 0);
+        // Samples by cell, each cell's by increasing index.
+        self.sample_cells.clear();
         for x in &self.sample_positions {
-            let c = self.cell_index(self.cell_of(x));
-            self.cell_start[c + 1] += 1;
+            self.sample_cells.push(self.cell_index(self.cell_of(x)) as u32);
         }
-        for c in 0..cells {
-            self.cell_start[c + 1] += self.cell_start[c];
-        }
-        self.cell_samples.resize(self.sample_positions.len(), 0);
-        // Fill in sample order, so that each cell lists its samples by increasing index.
-        resize_with_headroom(&mut self.cursor, cells, 0);
-        self.cursor.copy_from_slice(&self.cell_start[..cells]);
-        for q in 0..self.sample_positions.len() {
-            let c = self.cell_index(self.cell_of(&self.sample_positions[q]));
-            self.cell_samples[self.cursor[c] as usize] = q as u32;
-            self.cursor[c] += 1;
-        }
+        counting_sort(&self.sample_cells, cells, &mut self.cell_start, &mut self.cell_samples);
     }
 
     fn cell_of(&self, x: &Vec3) -> [usize; 3] {
