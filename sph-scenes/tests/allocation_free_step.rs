@@ -129,21 +129,26 @@ fn every_solver_under_every_turbulence_model_allocates_nothing_after_warm_up() {
     }
 }
 
-/// The Barnes-Hut tree code (the default summation from 4 096 vortex particles on) reuses
-/// its tree and target buffers: the full sum and MCVSPH with every particle a sample, both
-/// summed by the tree.
+/// The Barnes-Hut tree code (the default summation from 20 000 vortex particles on) and the
+/// local expansions (from 100) reuse their tree, box and target buffers: the full sum and
+/// MCVSPH with every particle a sample, summed by each.
 #[test]
-fn the_tree_summation_allocates_nothing_after_warm_up() {
-    let tree = || {
-        let mut p = serde_json::Map::new();
-        p.insert("summation".into(), serde_json::json!({"method": "tree"}));
-        p
-    };
-    let mut mcvsph = tree();
-    mcvsph.insert("sampling".into(), serde_json::json!({"fraction": 1.0}));
-    for (model, params) in [("full_biot_savart", tree()), ("mcvsph", mcvsph)] {
-        let n = allocations_with_params("dfsph", model, params, 6, 6);
-        assert_eq!(n, 0, "dfsph + {model} (tree): {n} allocations in 6 steps after warm-up");
+fn the_tree_and_local_summations_allocate_nothing_after_warm_up() {
+    for method in ["tree", "local"] {
+        let summation = || {
+            let mut p = serde_json::Map::new();
+            p.insert("summation".into(), serde_json::json!({ "method": method }));
+            p
+        };
+        let mut mcvsph = summation();
+        mcvsph.insert("sampling".into(), serde_json::json!({"fraction": 1.0}));
+        for (model, params) in [("full_biot_savart", summation()), ("mcvsph", mcvsph)] {
+            let n = allocations_with_params("dfsph", model, params, 6, 6);
+            assert_eq!(
+                n, 0,
+                "dfsph + {model} ({method}): {n} allocations in 6 steps after warm-up"
+            );
+        }
     }
 }
 

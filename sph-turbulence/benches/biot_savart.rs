@@ -3,15 +3,17 @@
 //! particles) at 1 % and 4 % samples, with each build of the direct sum this CPU runs
 //! (`avx2` or `portable`, and `avx512`).
 //!
-//! The group `biot_savart_tree` compares the direct sum with the Barnes-Hut tree code at its
-//! defaults: 600, 2 400 and 6 000 vortices at 60 000 targets (MCVSPH's 1 %, 4 % and 10 %),
+//! The group `biot_savart_tree` compares the direct sum with the target-clustered local
+//! expansions and the Barnes-Hut tree code at their defaults: 600, 2 400 and 6 000 vortices at 60 000 targets (MCVSPH's 1 %, 4 % and 10 %),
 //! and N vortices at N targets for
 //! N = 10 000 and 60 000 (the full Biot-Savart baseline, every particle a vortex).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rand::{RngExt, SeedableRng};
 use sph_core::{Real, Vec3};
-use sph_turbulence::{BarnesHutSummation, BiotSavartSummation, DirectSummation, VortexParticles};
+use sph_turbulence::{
+    BarnesHutSummation, BiotSavartSummation, DirectSummation, LocalExpansionSummation, VortexParticles,
+};
 use std::hint::black_box;
 
 fn bench_direct(c: &mut Criterion) {
@@ -93,8 +95,9 @@ fn bench_tree(c: &mut Criterion) {
         }
         let mut out = vec![Vec3::zeros(); target_count];
         group.throughput(Throughput::Elements((target_count * vortex_count) as u64));
-        let mut summations: [Box<dyn BiotSavartSummation>; 2] = [
+        let mut summations: [Box<dyn BiotSavartSummation>; 3] = [
             Box::new(DirectSummation::new()),
+            Box::new(LocalExpansionSummation::default()),
             Box::new(BarnesHutSummation::default()),
         ];
         for summation in &mut summations {

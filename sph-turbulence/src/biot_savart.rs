@@ -269,21 +269,28 @@ impl BiotSavartSummation for DirectSummation {
 /// The direct sum with the given build, over arrays padded to a multiple of [`LANES`] (as
 /// [`VortexParticles::arrays`] gives them: every build then sums the same vortices).
 fn direct_sum(v: VortexArrays<'_>, targets: &[Vec3], core_radius_m: Real, out: &mut [Vec3], build: DirectBuild) {
-    debug_assert!(v.x.len().is_multiple_of(LANES), "vortex arrays padded to {LANES}");
     let eps2 = core_radius_m * core_radius_m;
     out.par_chunks_mut(TARGET_CHUNK)
         .zip(targets.par_chunks(TARGET_CHUNK))
-        .for_each(|(o, t)| match build {
-            #[cfg(all(target_arch = "x86_64", not(feature = "f64")))]
-            // SAFETY: an `Avx512` exists only when the CPU reports AVX-512 F and VL and AVX2
-            // (`Avx512::detect`), which include the FMA the kernel uses (AVX-512 F has fused
-            // multiply-adds of every width).
-            DirectBuild::Avx512(_proof) => unsafe { crate::direct_avx512::sum_chunk(v, t, o, eps2) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: an `Avx2` exists only when the CPU reports AVX2 (`Avx2::detect`).
-            DirectBuild::Avx2(_proof) => unsafe { sum_chunk_avx2(v, t, o, eps2) },
-            _ => sum_chunk(v, t, o, eps2),
-        });
+        .for_each(|(o, t)| direct_chunk(v, t, o, eps2, build));
+}
+
+/// The direct sum at one chunk of targets on the calling thread, with the given build (also
+/// the near field of [`crate::LocalExpansionSummation`]), over arrays padded to a multiple of
+/// [`LANES`].
+pub(crate) fn direct_chunk(v: VortexArrays<'_>, targets: &[Vec3], out: &mut [Vec3], eps2: Real, build: DirectBuild) {
+    debug_assert!(v.x.len().is_multiple_of(LANES), "vortex arrays padded to {LANES}");
+    match build {
+        #[cfg(all(target_arch = "x86_64", not(feature = "f64")))]
+        // SAFETY: an `Avx512` exists only when the CPU reports AVX-512 F and VL and AVX2
+        // (`Avx512::detect`), which include the FMA the kernel uses (AVX-512 F has fused
+        // multiply-adds of every width).
+        DirectBuild::Avx512(_proof) => unsafe { crate::direct_avx512::sum_chunk(v, targets, out, eps2) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: an `Avx2` exists only when the CPU reports AVX2 (`Avx2::detect`).
+        DirectBuild::Avx2(_proof) => unsafe { sum_chunk_avx2(v, targets, out, eps2) },
+        _ => sum_chunk(v, targets, out, eps2),
+    }
 }
 
 /// [`sum_chunk`] compiled for AVX2 (8-lane f32 registers).

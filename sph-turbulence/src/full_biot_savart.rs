@@ -13,7 +13,8 @@
 //!  "correction": {"volume_coefficient": 0.05, "core_radius_m": null, "stage": "after_projection",
 //!                 "sign": "physical", "limiter": false},
 //!  "loss": "within_step",
-//!  "summation": {"method": "auto", "opening_angle": 0.7, "leaf_size": 32, "tree_from_vortices": 4096}}
+//!  "summation": {"method": "auto", "opening_angle": 0.7, "leaf_size": 32, "local_opening_angle": 0.6,
+//!                "box_size": 128, "local_from_vortices": 100, "tree_from_vortices": 20000}}
 //! ```
 
 use crate::biot_savart::{BiotSavartSummation, DirectSummation, VortexVolume};
@@ -40,8 +41,9 @@ pub struct FullBiotSavartParams {
     /// [`WithinStep`](LossReading::WithinStep), as for MCVSPH.
     pub loss: LossReading,
     /// The JSON block `summation`: how Eq. (26) is summed. Default `auto`: the exact sum
-    /// below 4 096 fluid particles, the Barnes-Hut tree code (within about 1 % of it) from
-    /// there on ([`SummationParams`]); `{"method": "direct"}` is the paper's exact baseline.
+    /// below 100 fluid particles, the target-clustered local expansions (within about 0.5 %
+    /// of it) below 20 000, the Barnes-Hut tree code (within about 1 %) from there on
+    /// ([`SummationParams`]); `{"method": "direct"}` is the paper's exact baseline.
     pub summation: SummationParams,
 }
 
@@ -222,7 +224,10 @@ mod tests {
                     "method": "auto",
                     "opening_angle": 0.7 as Real,
                     "leaf_size": 32,
-                    "tree_from_vortices": 4096
+                    "local_opening_angle": 0.6 as Real,
+                    "box_size": 128,
+                    "local_from_vortices": 100,
+                    "tree_from_vortices": 20000
                 }
             })
         );

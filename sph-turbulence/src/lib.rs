@@ -40,6 +40,7 @@ pub mod correction_params;
 #[cfg(all(target_arch = "x86_64", not(feature = "f64")))]
 mod direct_avx512;
 pub mod full_biot_savart;
+pub mod local_expansion;
 pub mod loss_reading;
 pub mod mcvsph;
 pub mod micropolar;
@@ -57,6 +58,7 @@ pub use biot_savart::{
 pub use confinement::{VorticityConfinementModel, VorticityConfinementParams};
 pub use correction_params::{CorrectionSign, LossReading, VortexCorrectionParams};
 pub use full_biot_savart::{FullBiotSavartModel, FullBiotSavartParams};
+pub use local_expansion::LocalExpansionSummation;
 pub use loss_reading::{CARRIED_VORTICITY_FIELD, CARRIED_VORTICITY_VALID_FIELD, LossTracker};
 pub use mcvsph::{McvsphModel, McvsphParams};
 pub use micropolar::{MICRO_ROTATION_FIELD, MicropolarCoefficients, MicropolarModel, MicropolarParams};

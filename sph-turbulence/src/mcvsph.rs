@@ -19,7 +19,8 @@
 //!  "correction": {"volume_coefficient": 0.05, "core_radius_m": null, "stage": "after_projection",
 //!                 "sign": "physical", "limiter": false},
 //!  "loss": "within_step",
-//!  "summation": {"method": "auto", "opening_angle": 0.7, "leaf_size": 32, "tree_from_vortices": 4096}}
+//!  "summation": {"method": "auto", "opening_angle": 0.7, "leaf_size": 32, "local_opening_angle": 0.6,
+//!                "box_size": 128, "local_from_vortices": 100, "tree_from_vortices": 20000}}
 //! ```
 
 use crate::biot_savart::{BiotSavartSummation, DirectSummation, VortexVolume};
@@ -50,8 +51,8 @@ pub struct McvsphParams {
     /// [`WithinStep`](LossReading::WithinStep), `omega_next - curl(u_bar)`, as Alg. 1 reads.
     pub loss: LossReading,
     /// The JSON block `summation`: how Eq. (26) is summed. Default `auto`: the direct sum
-    /// below 4 096 vortex particles (1 % of 410 000 fluid particles), the Barnes-Hut tree
-    /// code from there on ([`SummationParams`]).
+    /// below 100 vortex particles, the target-clustered local expansions below 20 000 (1 %
+    /// of 2 M fluid particles), the Barnes-Hut tree code from there on ([`SummationParams`]).
     pub summation: SummationParams,
 }
 
@@ -301,7 +302,10 @@ mod tests {
                     "method": "auto",
                     "opening_angle": 0.7 as Real,
                     "leaf_size": 32,
-                    "tree_from_vortices": 4096
+                    "local_opening_angle": 0.6 as Real,
+                    "box_size": 128,
+                    "local_from_vortices": 100,
+                    "tree_from_vortices": 20000
                 }
             })
         );

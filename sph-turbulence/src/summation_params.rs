@@ -1,13 +1,18 @@
 //! The JSON block `summation` of MCVSPH and the full Biot-Savart baseline: which
-//! [`BiotSavartSummation`] evaluates Eq. (26), the exact [`DirectSummation`], the Barnes-Hut
-//! tree code [`BarnesHutSummation`], or [`AutoSummation`], which takes the direct sum for
-//! small vortex sets and the tree above a measured crossover.
+//! [`BiotSavartSummation`] evaluates Eq. (26), the exact [`DirectSummation`], the
+//! target-clustered [`LocalExpansionSummation`], the Barnes-Hut tree code
+//! [`BarnesHutSummation`], or [`AutoSummation`], which takes each where it was measured
+//! fastest: the direct sum for tiny vortex sets, the local expansions for up to some
+//! thousands, the tree above.
 //!
 //! ```json
-//! "summation": {"method": "auto", "opening_angle": 0.7, "leaf_size": 32, "tree_from_vortices": 4096}
+//! "summation": {"method": "auto", "opening_angle": 0.7, "leaf_size": 32,
+//!               "local_opening_angle": 0.6, "box_size": 128,
+//!               "local_from_vortices": 100, "tree_from_vortices": 20000}
 //! ```
 
 use crate::biot_savart::{BiotSavartSummation, DirectSummation, VortexParticles};
+use crate::local_expansion::{DEFAULT_BOX_SIZE, LocalExpansionSummation};
 use crate::tree_summation::BarnesHutSummation;
 use serde::{Deserialize, Serialize};
 use sph_core::{Real, SimError, Vec3};
@@ -18,10 +23,14 @@ use sph_core::{Real, SimError, Vec3};
 pub enum SummationMethod {
     /// The exact `O(targets x vortices)` sum.
     Direct,
+    /// The target-clustered local expansions, `O(boxes x vortices)` plus the near field,
+    /// within about 0.5 % (relative RMS) of the exact sum at the default opening angle.
+    Local,
     /// The Barnes-Hut tree code, `O(targets log vortices)`, within about 1 % (relative RMS)
     /// of the exact sum at the default opening angle.
     Tree,
-    /// The direct sum below `tree_from_vortices` vortex particles, the tree from there on.
+    /// The direct sum below `local_from_vortices` vortex particles, the local expansions
+    /// below `tree_from_vortices`, the tree from there on.
     #[default]
     Auto,
 }
@@ -30,19 +39,30 @@ pub enum SummationMethod {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SummationParams {
-    /// `direct`, `tree` or `auto` (default).
+    /// `direct`, `local`, `tree` or `auto` (default).
     pub method: SummationMethod,
     /// The tree's opening angle `theta` (dimensionless, in (0, 1]). Default 0.7: relative RMS
     /// error of the velocities against the direct sum 2e-3 to 5e-3 on random zero-mean
     /// strengths (the hardest sets measured), below 1e-3 on clustered sets, a Lamb-Oseen tube
-    /// and a thin ring (`tests/tree_biot_savart.rs`).
+    /// and a thin ring (`tests/fast_biot_savart.rs`).
     pub opening_angle: Real,
     /// The most vortex particles in a tree leaf (1 to 4096). Default 32.
     pub leaf_size: usize,
-    /// With `auto`: the fewest vortex particles summed by the tree (at least 1). Default
-    /// 4096: at 60 000 targets, 2 400 vortices took 68 ms direct and 89 ms by the tree, 6 000
-    /// vortices 164 ms and 119 ms (`cargo bench -p sph-turbulence --bench biot_savart`, one
-    /// run on 2 cores), so the two cost the same near 3 700.
+    /// The local expansions' opening angle (dimensionless, in (0, 1]). Default 0.6: relative
+    /// RMS error about 4e-3 on random zero-mean strengths from 50 to 40 000 vortices
+    /// (`tests/fast_biot_savart.rs`); 0.7 gives about 7e-3.
+    pub local_opening_angle: Real,
+    /// The most targets in a box of the local expansions (1 to 4096). Default 128.
+    pub box_size: usize,
+    /// With `auto`: the fewest vortex particles summed by the local expansions (at least 1).
+    /// Default 100: at 59 319 targets, 50 vortices took 1.2 ms direct and 1.6 ms by the local
+    /// expansions, 150 vortices 2.2 and 1.8 ms (one run on 2 cores, `docs/methods.md`
+    /// section 10).
+    pub local_from_vortices: usize,
+    /// With `auto`: the fewest vortex particles summed by the tree (at least
+    /// `local_from_vortices`). Default 20 000: at 59 319 targets, 12 000 vortices took 30 ms
+    /// by the local expansions and 42 ms by the tree, 24 000 vortices 58 and 56 ms, 40 000
+    /// vortices 96 and 56 ms (one run on 2 cores).
     pub tree_from_vortices: usize,
 }
 
@@ -52,7 +72,10 @@ impl Default for SummationParams {
             method: SummationMethod::Auto,
             opening_angle: BarnesHutSummation::DEFAULT_OPENING_ANGLE,
             leaf_size: BarnesHutSummation::DEFAULT_LEAF_SIZE,
-            tree_from_vortices: 4096,
+            local_opening_angle: LocalExpansionSummation::DEFAULT_OPENING_ANGLE,
+            box_size: DEFAULT_BOX_SIZE,
+            local_from_vortices: 100,
+            tree_from_vortices: 20_000,
         }
     }
 }
@@ -64,11 +87,19 @@ impl SummationParams {
     /// Checks every value; errors name `{path}.{field}` and the allowed range.
     pub fn validate(&self, path: &str) -> Result<(), SimError> {
         self.tree(path)?;
-        if self.tree_from_vortices == 0 {
+        self.local(path)?;
+        if self.local_from_vortices == 0 {
+            return Err(SimError::invalid(
+                format!("{path}.local_from_vortices"),
+                self.local_from_vortices,
+                "at least 1 vortex particle",
+            ));
+        }
+        if self.tree_from_vortices < self.local_from_vortices {
             return Err(SimError::invalid(
                 format!("{path}.tree_from_vortices"),
                 self.tree_from_vortices,
-                "at least 1 vortex particle",
+                format!("at least local_from_vortices ({})", self.local_from_vortices),
             ));
         }
         Ok(())
@@ -77,14 +108,36 @@ impl SummationParams {
     /// The summation these parameters choose; errors as [`validate`](Self::validate).
     pub fn build(&self, path: &str) -> Result<Box<dyn BiotSavartSummation>, SimError> {
         self.validate(path)?;
-        let tree = self.tree(path)?;
+        let (tree, local) = (self.tree(path)?, self.local(path)?);
         Ok(match self.method {
             SummationMethod::Direct => Box::new(DirectSummation::new()),
+            SummationMethod::Local => Box::new(local),
             SummationMethod::Tree => Box::new(tree),
             SummationMethod::Auto => Box::new(AutoSummation {
+                direct: DirectSummation::new(),
+                local,
                 tree,
+                local_from_vortices: self.local_from_vortices,
                 tree_from_vortices: self.tree_from_vortices,
             }),
+        })
+    }
+
+    fn local(&self, path: &str) -> Result<LocalExpansionSummation, SimError> {
+        LocalExpansionSummation::new(self.local_opening_angle, self.box_size).map_err(|e| match e {
+            SimError::InvalidConfig { field, value, allowed } => SimError::InvalidConfig {
+                field: format!(
+                    "{path}.{}",
+                    if field == "opening_angle" {
+                        "local_opening_angle"
+                    } else {
+                        field.as_str()
+                    }
+                ),
+                value,
+                allowed,
+            },
+            other => other,
         })
     }
 
@@ -100,19 +153,25 @@ impl SummationParams {
     }
 }
 
-/// The direct sum below `tree_from_vortices` vortex particles, the tree code from there on:
-/// the choice depends on the vortex count alone, so it is the same for any thread count.
+/// The direct sum below `local_from_vortices` vortex particles, the local expansions below
+/// `tree_from_vortices`, the tree code from there on: the choice depends on the vortex count
+/// alone, so it is the same for any thread count.
 #[derive(Clone, Debug)]
 pub struct AutoSummation {
+    direct: DirectSummation,
+    local: LocalExpansionSummation,
     tree: BarnesHutSummation,
+    local_from_vortices: usize,
     tree_from_vortices: usize,
 }
 
 impl AutoSummation {
-    /// The summation for `vortex_count` vortex particles: `direct` or `tree`.
+    /// The summation for `vortex_count` vortex particles: `direct`, `local` or `tree`.
     pub fn method_for(&self, vortex_count: usize) -> SummationMethod {
         if vortex_count >= self.tree_from_vortices {
             SummationMethod::Tree
+        } else if vortex_count >= self.local_from_vortices {
+            SummationMethod::Local
         } else {
             SummationMethod::Direct
         }
@@ -127,7 +186,8 @@ impl BiotSavartSummation for AutoSummation {
     fn velocities(&mut self, vortices: &VortexParticles, targets: &[Vec3], core_radius_m: Real, out: &mut [Vec3]) {
         match self.method_for(vortices.len()) {
             SummationMethod::Tree => self.tree.velocities(vortices, targets, core_radius_m, out),
-            _ => DirectSummation::new().velocities(vortices, targets, core_radius_m, out),
+            SummationMethod::Local => self.local.velocities(vortices, targets, core_radius_m, out),
+            _ => self.direct.velocities(vortices, targets, core_radius_m, out),
         }
     }
 }
@@ -162,10 +222,31 @@ mod tests {
             ),
             (
                 SummationParams {
-                    tree_from_vortices: 0,
+                    tree_from_vortices: 50,
                     ..Default::default()
                 },
                 "mcvsph.summation.tree_from_vortices",
+            ),
+            (
+                SummationParams {
+                    local_from_vortices: 0,
+                    ..Default::default()
+                },
+                "mcvsph.summation.local_from_vortices",
+            ),
+            (
+                SummationParams {
+                    local_opening_angle: 0.0,
+                    ..Default::default()
+                },
+                "mcvsph.summation.local_opening_angle",
+            ),
+            (
+                SummationParams {
+                    box_size: 0,
+                    ..Default::default()
+                },
+                "mcvsph.summation.box_size",
             ),
         ] {
             let err = bad.build("mcvsph.summation").unwrap_err().to_string();
@@ -173,22 +254,23 @@ mod tests {
         }
     }
 
-    /// `auto` is the direct sum, bit for bit, below the crossover and the tree above it.
+    /// `auto` is the direct sum, bit for bit, below `local_from_vortices`, the local
+    /// expansions below `tree_from_vortices` and the tree from there on.
     #[test]
-    fn auto_takes_the_direct_sum_for_small_sets_and_the_tree_for_large_ones() {
+    fn auto_takes_direct_local_and_tree_by_the_vortex_count() {
         let params = SummationParams {
+            local_from_vortices: 40,
             tree_from_vortices: 100,
             ..Default::default()
         };
         let mut auto = params.build("s").unwrap();
-        let mut tree = BarnesHutSummation::default();
         let targets: Vec<Vec3> = (0..300)
             .map(|i| {
                 let f = i as Real;
                 Vec3::new((f * 0.37).sin(), (f * 0.53).cos(), (f * 0.11).sin()) * 0.5
             })
             .collect();
-        for count in [99, 100] {
+        for count in [39, 40, 99, 100] {
             let mut vortices = VortexParticles::new();
             for (k, t) in targets.iter().take(count).enumerate() {
                 let f = k as Real;
@@ -197,11 +279,12 @@ mod tests {
             let mut got = vec![Vec3::zeros(); targets.len()];
             let mut want = got.clone();
             auto.velocities(&vortices, &targets, 0.01, &mut got);
-            if count < 100 {
-                DirectSummation::new().velocities(&vortices, &targets, 0.01, &mut want);
-            } else {
-                tree.velocities(&vortices, &targets, 0.01, &mut want);
-            }
+            let mut expected: Box<dyn BiotSavartSummation> = match count {
+                ..40 => Box::new(DirectSummation::new()),
+                40..100 => Box::new(LocalExpansionSummation::default()),
+                _ => Box::new(BarnesHutSummation::default()),
+            };
+            expected.velocities(&vortices, &targets, 0.01, &mut want);
             assert_eq!(got, want, "{count} vortices");
         }
     }

@@ -9,8 +9,10 @@
 mod expansion;
 mod octree;
 
+pub(crate) use expansion::{GROUP, Lanes, near_field_group};
+
 use crate::biot_savart::{BiotSavartSummation, VortexParticles};
-use expansion::{GROUP, Lanes, far_field_group, near_field_group};
+use expansion::far_field_group;
 use octree::Octree;
 use rayon::prelude::*;
 use sph_core::real::PI;
@@ -56,7 +58,7 @@ const GROUPS_PER_TASK: usize = 8;
 ///   on the thread count: groups are formed from the target set alone, each group's walk is
 ///   sequential in the tree's fixed order, and groups run in parallel chunks with rayon.
 ///   The result is bit-identical for any thread count.
-/// - **Defaults**, measured against `DirectSummation` in f32 (`tests/tree_biot_savart.rs`):
+/// - **Defaults**, measured against `DirectSummation` in f32 (`tests/fast_biot_savart.rs`):
 ///   `theta = 0.7`, 32 vortices per leaf, with the quadrupole. Random zero-mean strengths
 ///   uniform in a cube are the hardest set (the field is a sum of cancelling terms): there the
 ///   relative RMS error is 2e-3 to 5e-3 at 600 to 60 000 vortices, up to 1.3e-2 at
@@ -73,6 +75,8 @@ pub struct BarnesHutSummation {
     tree: Octree,
     /// The targets sorted along a Morton curve: `key << 32 | index`.
     target_order: Vec<u64>,
+    /// The radix sort's second buffer.
+    sort_scratch: Vec<u64>,
     /// The velocities in the order of `target_order`.
     sorted_out: Vec<Vec3>,
     /// The build of the group traversal this CPU runs.
@@ -80,9 +84,9 @@ pub struct BarnesHutSummation {
 }
 
 /// Which build of the group traversal runs: the same source compiled three ways, with the
-/// same bits (`tests/tree_biot_savart.rs`), each behind the proof that the CPU has it.
+/// same bits (`tests/fast_biot_savart.rs`), each behind the proof that the CPU has it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum TraversalBuild {
+pub(crate) enum TraversalBuild {
     Portable,
     Avx2(Avx2),
     /// 32 vector registers instead of 16: measured 8 to 12 % faster than the AVX2 build on
@@ -92,7 +96,7 @@ enum TraversalBuild {
 
 impl TraversalBuild {
     /// The widest build this CPU supports.
-    fn detect() -> Self {
+    pub(crate) fn detect() -> Self {
         match (Avx512::detect(), Avx2::detect()) {
             (Some(proof), _) => Self::Avx512(proof),
             (None, Some(proof)) => Self::Avx2(proof),
@@ -134,6 +138,7 @@ impl BarnesHutSummation {
             quadrupole: true,
             tree: Octree::default(),
             target_order: Vec::new(),
+            sort_scratch: Vec::new(),
             sorted_out: Vec::new(),
             build: TraversalBuild::detect(),
         })
@@ -207,7 +212,7 @@ impl BiotSavartSummation for BarnesHutSummation {
             return;
         }
         self.tree.build(vortices, self.leaf_size, self.opening_angle);
-        sort_targets(targets, &mut self.target_order);
+        sort_targets(targets, &mut self.target_order, &mut self.sort_scratch);
         self.sorted_out.clear();
         self.sorted_out.resize(n, Vec3::zeros());
         let tree = &self.tree;
@@ -294,9 +299,11 @@ fn evaluate_task(tree: &Octree, targets: &[Vec3], order: &[u64], out: &mut [Vec3
 }
 
 /// Sorts the targets along a Morton (Z-order) curve of 1024^3 cells over their bounding box
-/// into `order` (`key << 32 | index`, so that ties go by index): consecutive targets are
-/// close, and a group of [`GROUP`] of them is small.
-fn sort_targets(targets: &[Vec3], order: &mut Vec<u64>) {
+/// into `order` (`key << 32 | index`, in increasing order, so that ties go by index):
+/// consecutive targets are close, and a group of [`GROUP`] of them is small. A stable
+/// least-significant-digit radix sort of the 30-bit keys in three passes of 10 bits, with
+/// `scratch` as the second buffer: the order of sorting the `u64`s, in linear time.
+pub(crate) fn sort_targets(targets: &[Vec3], order: &mut Vec<u64>, scratch: &mut Vec<u64>) {
     let mut min = [Real::INFINITY; 3];
     let mut max = [Real::NEG_INFINITY; 3];
     for t in targets {
@@ -318,12 +325,33 @@ fn sort_targets(targets: &[Vec3], order: &mut Vec<u64>) {
         (v | (v << 2)) & 0x0924_9249
     }
     order.clear();
-    order.extend(targets.iter().enumerate().map(|(i, t)| {
+    order.par_extend(targets.par_iter().enumerate().map(|(i, t)| {
         let cell = [0, 1, 2].map(|a| (((t[a] - min[a]) * scale[a]) as u64).min(1023));
         let key = spread(cell[0]) | (spread(cell[1]) << 1) | (spread(cell[2]) << 2);
         (key << 32) | i as u64
     }));
-    order.sort_unstable();
+    scratch.clear();
+    scratch.resize(order.len(), 0);
+    let mut start = [0usize; 1024];
+    for pass in 0..3 {
+        let shift = 32 + 10 * pass;
+        let digit = |k: u64| ((k >> shift) & 1023) as usize;
+        start.fill(0);
+        for &k in order.iter() {
+            start[digit(k)] += 1;
+        }
+        let mut sum = 0;
+        for s in &mut start {
+            (*s, sum) = (sum, sum + *s);
+        }
+        for &k in order.iter() {
+            let slot = &mut start[digit(k)];
+            scratch[*slot] = k;
+            *slot += 1;
+        }
+        std::mem::swap(order, scratch);
+    }
+    debug_assert!(order.is_sorted(), "the radix passes sort the keys");
 }
 
 /// `sum_k s_k x K(t - x_k)` at the targets of a group by one stackless depth-first traversal:

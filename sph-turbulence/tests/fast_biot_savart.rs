@@ -1,11 +1,14 @@
-//! The Barnes-Hut tree code ([`BarnesHutSummation`]) against the exact sum
-//! ([`DirectSummation`]): random, clustered, a Lamb-Oseen tube and a thin vortex ring (also
-//! against the analytic ring speed of `analytic_thin_vortex_ring_speed.csv`); convergence in
-//! the opening angle, thread-count independence and edge cases.
+//! The two approximate Biot-Savart sums, the Barnes-Hut tree code ([`BarnesHutSummation`])
+//! and the target-clustered local expansions ([`LocalExpansionSummation`]), against the
+//! exact sum ([`DirectSummation`]): random, clustered, a Lamb-Oseen tube and a thin vortex
+//! ring (also against the analytic ring speed of `analytic_thin_vortex_ring_speed.csv`);
+//! convergence in the opening angle, thread-count and build independence and edge cases.
 
 use rand::{RngExt, SeedableRng};
 use sph_core::{Real, Vec3};
-use sph_turbulence::{BarnesHutSummation, BiotSavartSummation, DirectSummation, VortexParticles};
+use sph_turbulence::{
+    BarnesHutSummation, BiotSavartSummation, DirectSummation, LocalExpansionSummation, VortexParticles,
+};
 
 /// The velocities of `summation` at `targets`.
 fn run(summation: &mut dyn BiotSavartSummation, v: &VortexParticles, targets: &[Vec3], eps: Real) -> Vec<Vec3> {
@@ -16,6 +19,20 @@ fn run(summation: &mut dyn BiotSavartSummation, v: &VortexParticles, targets: &[
 
 fn tree(theta: Real) -> BarnesHutSummation {
     BarnesHutSummation::new(theta, BarnesHutSummation::DEFAULT_LEAF_SIZE).unwrap()
+}
+
+fn local(theta: Real) -> LocalExpansionSummation {
+    LocalExpansionSummation::new(theta, local_expansion::DEFAULT_BOX_SIZE).unwrap()
+}
+
+use sph_turbulence::local_expansion;
+
+/// Both approximations at their defaults.
+fn approximations() -> [Box<dyn BiotSavartSummation>; 2] {
+    [
+        Box::new(BarnesHutSummation::default()),
+        Box::new(LocalExpansionSummation::default()),
+    ]
 }
 
 /// `(relative RMS error, largest error over the RMS velocity)` of `a` against `b`, in f64.
@@ -87,23 +104,27 @@ fn targets_at_and_around(v: &VortexParticles, extra: usize, seed: u64) -> Vec<Ve
     t
 }
 
-/// The 1 % target of the default opening angle on a set, with the largest error printed.
+/// The 1 % target of both approximations at their defaults on a set, with the largest error
+/// printed.
 fn check_default(label: &str, v: &VortexParticles, targets: &[Vec3], eps: Real) {
     let exact = run(&mut DirectSummation::new(), v, targets, eps);
-    let approx = run(&mut BarnesHutSummation::default(), v, targets, eps);
-    let (rms, max) = errors(&approx, &exact);
-    println!("{label}: relative RMS error {rms:.3e}, largest error {max:.3e} of the RMS velocity");
-    assert!(rms < 0.01, "{label}: relative RMS error {rms}");
+    for mut approximation in approximations() {
+        let approx = run(approximation.as_mut(), v, targets, eps);
+        let (rms, max) = errors(&approx, &exact);
+        let name = approximation.name();
+        println!("{label}, {name}: relative RMS error {rms:.3e}, largest error {max:.3e} of the RMS velocity");
+        assert!(rms < 0.01, "{label}, {name}: relative RMS error {rms}");
+    }
 }
 
 #[test]
-fn tree_matches_direct_on_a_uniform_set() {
+fn both_match_direct_on_a_uniform_set() {
     let v = uniform_set(4000, 1);
     check_default("uniform", &v, &targets_at_and_around(&v, 2000, 2), 0.06);
 }
 
 #[test]
-fn tree_matches_direct_on_clustered_blobs() {
+fn both_match_direct_on_clustered_blobs() {
     let v = clustered_set(4000, 4, 3);
     check_default("clustered", &v, &targets_at_and_around(&v, 2000, 4), 0.02);
 }
@@ -112,7 +133,7 @@ fn tree_matches_direct_on_clustered_blobs() {
 /// particles on a lattice of spacing `h` in a column of length 40 `r_c`): the strength is all
 /// one sign, so the monopole dominates far away and the near field is a long, dense leaf row.
 #[test]
-fn tree_matches_direct_on_a_lamb_oseen_tube() {
+fn both_match_direct_on_a_lamb_oseen_tube() {
     let h: f64 = 0.02;
     let rc = 3.0 * h;
     let cut = 3.0 * rc;
@@ -173,7 +194,7 @@ fn analytic_uniform_core(r_over_a: f64) -> f64 {
 /// A thin vortex ring: one filament of vortex particles of circulation `G`, spacing
 /// `h = eps / 4`, along a circle of radius `R`, with the Rosenhead-Moore core `eps`. Its
 /// self-induced speed at the centreline (the mean axial velocity at the particles), by the
-/// tree within 1 % of the direct sum, and both against Kelvin's uniform-core formula.
+/// approximations within 1 % of the direct sum, and all against Kelvin's uniform-core formula.
 ///
 /// The core model: the file's general thin-core formula
 /// `U = G / (4 pi R) [ln(8 R / a) - 1/2 + (4 pi^2 / G^2) int_0^a r v(r)^2 dr]` with the swirl
@@ -189,7 +210,7 @@ fn analytic_uniform_core(r_over_a: f64) -> f64 {
 /// tree within 1 % of the direct sum (its accuracy target) and so within 1.1 % of the
 /// formula (measured at the defaults: 0.3 % below both).
 #[test]
-fn tree_gives_the_thin_vortex_ring_speed() {
+fn both_give_the_thin_vortex_ring_speed() {
     let (radius, gamma, r_over_a) = (1.0f64, 1.0f64, 50.0f64);
     let eps = radius / r_over_a * (-0.75f64).exp();
     let h_target = eps / 4.0;
@@ -206,65 +227,82 @@ fn tree_gives_the_thin_vortex_ring_speed() {
     }
     let targets: Vec<Vec3> = (0..n).map(|k| v.position(k)).collect();
     let exact = run(&mut DirectSummation::new(), &v, &targets, eps as Real);
-    let approx = run(&mut BarnesHutSummation::default(), &v, &targets, eps as Real);
     let mean_axial = |u: &[Vec3]| u.iter().map(|u| u.z as f64).sum::<f64>() / u.len() as f64;
     let expected = analytic_uniform_core(r_over_a) * gamma / (4.0 * std::f64::consts::PI * radius);
-    let (u_direct, u_tree) = (mean_axial(&exact), mean_axial(&approx));
-    let (rms, max) = errors(&approx, &exact);
-    println!(
-        "ring of {n} vortices, R / eps = {:.1}: U direct {u_direct:.6}, tree {u_tree:.6}, analytic {expected:.6} m/s; \
-         tree vs direct: relative RMS {rms:.3e}, largest {max:.3e}",
-        radius / eps
+    let u_direct = mean_axial(&exact);
+    assert!(
+        ((u_direct - expected) / expected).abs() < 0.001,
+        "direct: {u_direct} vs analytic {expected}"
     );
-    assert!(rms < 0.01, "tree vs direct: {rms}");
-    assert!(((u_tree - u_direct) / u_direct).abs() < 0.01);
-    for (label, u) in [("direct", u_direct), ("tree", u_tree)] {
+    for mut approximation in approximations() {
+        let name = approximation.name();
+        let approx = run(approximation.as_mut(), &v, &targets, eps as Real);
+        let u_approx = mean_axial(&approx);
+        let (rms, max) = errors(&approx, &exact);
+        println!(
+            "ring of {n} vortices, R / eps = {:.1}: U direct {u_direct:.6}, {name} {u_approx:.6}, analytic {expected:.6} m/s; \
+             {name} vs direct: relative RMS {rms:.3e}, largest {max:.3e}",
+            radius / eps
+        );
+        assert!(rms < 0.01, "{name} vs direct: {rms}");
+        assert!(((u_approx - u_direct) / u_direct).abs() < 0.01);
         assert!(
-            ((u - expected) / expected).abs() < 0.005,
-            "{label}: {u} vs analytic {expected}"
+            ((u_approx - expected) / expected).abs() < 0.011,
+            "{name}: {u_approx} vs analytic {expected}"
         );
     }
 }
 
 /// The error falls with the opening angle (a table over theta), and `theta -> 0` opens every
-/// node down to the leaves: the direct sum up to f32 rounding.
+/// node down to the leaves (the tree) or makes every vortex near (the local expansions): the
+/// direct sum up to f32 rounding.
 #[test]
 fn the_error_falls_with_the_opening_angle() {
     let v = clustered_set(3000, 6, 6);
     let targets = targets_at_and_around(&v, 1000, 7);
     let eps = 0.02;
     let exact = run(&mut DirectSummation::new(), &v, &targets, eps);
-    let mut previous: Option<f64> = None;
-    println!("theta | relative RMS error | largest / RMS velocity");
-    for theta in [0.2, 0.3, 0.5, 0.7, 1.0] {
-        let (rms, max) = errors(&run(&mut tree(theta), &v, &targets, eps), &exact);
-        println!("{theta} | {rms:.3e} | {max:.3e}");
-        if let Some(p) = previous {
-            assert!(rms > 0.8 * p, "theta {theta}: {rms} after {p}");
+    let build = |name: &str, theta: Real| -> Box<dyn BiotSavartSummation> {
+        match name {
+            "tree" => Box::new(tree(theta)),
+            _ => Box::new(local(theta)),
         }
-        previous = Some(rms);
+    };
+    for name in ["tree", "local"] {
+        let mut previous: Option<f64> = None;
+        println!("{name}: theta | relative RMS error | largest / RMS velocity");
+        for theta in [0.2, 0.3, 0.5, 0.7, 1.0] {
+            let (rms, max) = errors(&run(build(name, theta).as_mut(), &v, &targets, eps), &exact);
+            println!("{theta} | {rms:.3e} | {max:.3e}");
+            if let Some(p) = previous {
+                assert!(rms > 0.8 * p, "{name}, theta {theta}: {rms} after {p}");
+            }
+            previous = Some(rms);
+        }
+        let (rms, max) = errors(&run(build(name, 1e-6).as_mut(), &v, &targets, eps), &exact);
+        println!("1e-6 | {rms:.3e} | {max:.3e}");
+        let tol = if cfg!(feature = "f64") { 1e-12 } else { 1e-5 };
+        assert!(rms < tol && max < 10.0 * tol, "{name}, theta 1e-6: {rms}, {max}");
     }
-    let (rms, max) = errors(&run(&mut tree(1e-6), &v, &targets, eps), &exact);
-    println!("1e-6 | {rms:.3e} | {max:.3e}");
-    let tol = if cfg!(feature = "f64") { 1e-12 } else { 1e-5 };
-    assert!(rms < tol && max < 10.0 * tol, "theta 1e-6: {rms}, {max}");
 }
 
 #[test]
 fn results_are_bit_identical_for_one_and_two_threads() {
     let v = clustered_set(3000, 4, 8);
     let targets = targets_at_and_around(&v, 3000, 9);
-    let in_pool = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| run(&mut BarnesHutSummation::default(), &v, &targets, 0.02))
-    };
-    let one = in_pool(1);
-    assert_eq!(one, in_pool(2));
-    // And again with the same (reused) summation: the rebuild is deterministic too.
-    let mut s = BarnesHutSummation::default();
-    let first = run(&mut s, &v, &targets, 0.02);
-    assert_eq!(first, run(&mut s, &v, &targets, 0.02));
-    assert_eq!(first, one);
+    for k in 0..2 {
+        let in_pool = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| run(approximations()[k].as_mut(), &v, &targets, 0.02))
+        };
+        let one = in_pool(1);
+        assert_eq!(one, in_pool(2));
+        // And again with the same (reused) summation: the rebuild is deterministic too.
+        let mut s = approximations().into_iter().nth(k).unwrap();
+        let first = run(s.as_mut(), &v, &targets, 0.02);
+        assert_eq!(first, run(s.as_mut(), &v, &targets, 0.02), "{}", s.name());
+        assert_eq!(first, one, "{}", s.name());
+    }
 }
 
 /// The AVX2 build (where the CPU has it) and the portable build of the tree give the same
@@ -292,15 +330,24 @@ fn simd_and_portable_builds_give_the_same_bits() {
         assert_eq!(widest, portable, "quadrupole {quadrupole}: widest build");
         assert_eq!(avx2, portable, "quadrupole {quadrupole}: AVX2 build");
     }
+    let widest = run(&mut LocalExpansionSummation::default(), &v, &targets, 0.02);
+    let portable = run(&mut LocalExpansionSummation::default().portable(), &v, &targets, 0.02);
+    eprintln!(
+        "local: widest build {}",
+        LocalExpansionSummation::default().build_name()
+    );
+    assert_eq!(widest, portable, "local expansions: widest build");
 }
 
 #[test]
 fn no_vortices_give_zeros() {
     let v = VortexParticles::new();
     let targets = vec![Vec3::new(0.1, 0.2, 0.3); 5];
-    let mut out = vec![Vec3::repeat(1.0); 5];
-    BarnesHutSummation::default().velocities(&v, &targets, 0.01, &mut out);
-    assert!(out.iter().all(|u| *u == Vec3::zeros()));
+    for mut approximation in approximations() {
+        let mut out = vec![Vec3::repeat(1.0); 5];
+        approximation.velocities(&v, &targets, 0.01, &mut out);
+        assert!(out.iter().all(|u| *u == Vec3::zeros()), "{}", approximation.name());
+    }
 }
 
 #[test]
@@ -320,14 +367,20 @@ fn one_vortex_and_coincident_vortices_match_direct() {
     for (label, v) in [("one vortex", &one), ("100 at one point", &stack)] {
         for eps in [0.0, 0.05] {
             let exact = run(&mut DirectSummation::new(), v, &targets, eps);
-            let approx = run(&mut BarnesHutSummation::default(), v, &targets, eps);
-            assert_eq!(
-                approx[0],
-                Vec3::zeros(),
-                "{label}: a vortex at the target contributes nothing"
-            );
-            for (a, e) in approx.iter().zip(&exact) {
-                assert!((a - e).norm() <= 1e-5 * e.norm(), "{label}, eps {eps}: {a:?} vs {e:?}");
+            for mut approximation in approximations() {
+                let name = approximation.name();
+                let approx = run(approximation.as_mut(), v, &targets, eps);
+                assert_eq!(
+                    approx[0],
+                    Vec3::zeros(),
+                    "{label}, {name}: a vortex at the target contributes nothing"
+                );
+                for (a, e) in approx.iter().zip(&exact) {
+                    assert!(
+                        (a - e).norm() <= 1e-5 * e.norm(),
+                        "{label}, {name}, eps {eps}: {a:?} vs {e:?}"
+                    );
+                }
             }
         }
     }
@@ -338,10 +391,12 @@ fn targets_on_vortices_without_a_core_give_no_nan() {
     let v = uniform_set(2000, 10);
     let targets = targets_at_and_around(&v, 0, 11);
     let exact = run(&mut DirectSummation::new(), &v, &targets, 0.0);
-    let approx = run(&mut BarnesHutSummation::default(), &v, &targets, 0.0);
-    assert!(approx.iter().all(|u| u.iter().all(|c| c.is_finite())));
-    let (rms, _) = errors(&approx, &exact);
-    assert!(rms < 0.01, "eps = 0: {rms}");
+    for mut approximation in approximations() {
+        let approx = run(approximation.as_mut(), &v, &targets, 0.0);
+        assert!(approx.iter().all(|u| u.iter().all(|c| c.is_finite())));
+        let (rms, _) = errors(&approx, &exact);
+        assert!(rms < 0.01, "{}, eps = 0: {rms}", approximation.name());
+    }
 }
 
 #[test]
@@ -356,10 +411,20 @@ fn bad_parameters_are_refused_naming_the_field() {
     }
     let s = BarnesHutSummation::new(1.0, 1).unwrap();
     assert_eq!((s.opening_angle(), s.leaf_size(), s.name()), (1.0, 1, "tree"));
+    for theta in [0.0, -0.5, 1.5, Real::NAN, Real::INFINITY] {
+        let e = LocalExpansionSummation::new(theta, 16).unwrap_err().to_string();
+        assert!(e.contains("opening_angle"), "{theta}: {e}");
+    }
+    for size in [0, 1_000_000] {
+        let e = LocalExpansionSummation::new(0.5, size).unwrap_err().to_string();
+        assert!(e.contains("box_size"), "{size}: {e}");
+    }
+    let s = LocalExpansionSummation::new(1.0, 1).unwrap();
+    assert_eq!((s.opening_angle(), s.box_size(), s.name()), (1.0, 1, "local"));
 }
 
 /// Not a check: the tables behind the defaults (`cargo test --release -p sph-turbulence
-/// --test tree_biot_savart -- --ignored --nocapture`).
+/// --test fast_biot_savart -- --ignored --nocapture`).
 #[test]
 #[ignore = "a measurement, not a check: prints the error and time tables behind the tree's defaults (run with -- --ignored --nocapture)"]
 fn measure_error_and_time() {
@@ -390,6 +455,63 @@ fn measure_error_and_time() {
                     );
                 }
             }
+        }
+    }
+}
+
+/// Not a check: the local expansions' table of `docs/methods.md` section 10.4: error and time
+/// against the direct sum and the tree at 59 319 targets on a jittered lattice (spacing
+/// 0.02 m, MCVSPH's benchmark) for vortex counts from 50 to 40 000, and over the opening
+/// angle and the box size at 593 and 2 373 vortices.
+#[test]
+#[ignore = "a measurement, not a check: prints the local expansions' error and time tables (run with -- --ignored --nocapture --test-threads=1)"]
+fn measure_local_expansions() {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(1);
+    let d: Real = 0.02;
+    let mut targets = Vec::new();
+    for i in 0..39 {
+        for j in 0..39 {
+            for k in 0..39 {
+                let jitter = Vec3::new(rng.random(), rng.random(), rng.random()) * (0.1 * d);
+                targets.push(Vec3::new(i as Real, j as Real, k as Real) * d + jitter);
+            }
+        }
+    }
+    let n = targets.len();
+    let best_of = |s: &mut dyn BiotSavartSummation, v: &VortexParticles| {
+        let mut out = run(s, v, &targets, 2.0 * d);
+        let mut best = f64::MAX;
+        for _ in 0..5 {
+            let t0 = std::time::Instant::now();
+            out = run(s, v, &targets, 2.0 * d);
+            best = best.min(t0.elapsed().as_secs_f64());
+        }
+        (out, best * 1e3)
+    };
+    for count in [50usize, 150, 593, 2373, 6000, 12_000, 24_000, 40_000] {
+        let mut v = VortexParticles::new();
+        for _ in 0..count {
+            let s = Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
+            v.push(targets[rng.random_range(0..n)], s * 1e-6);
+        }
+        let (exact, t_direct) = best_of(&mut DirectSummation::new(), &v);
+        let (tree_out, t_tree) = best_of(&mut BarnesHutSummation::default(), &v);
+        println!(
+            "{count} x {n}: direct {t_direct:.2} ms, tree {t_tree:.2} ms (rms {:.2e})",
+            errors(&tree_out, &exact).0
+        );
+        let shapes: &[(Real, usize)] = if count == 593 || count == 2373 {
+            &[(0.5, 128), (0.6, 64), (0.6, 128), (0.6, 256), (0.7, 128), (0.9, 128)]
+        } else {
+            &[(0.6, 128)]
+        };
+        for &(theta, size) in shapes {
+            let (out, t) = best_of(&mut LocalExpansionSummation::new(theta, size).unwrap(), &v);
+            let (rms, max) = errors(&out, &exact);
+            println!(
+                "  local theta {theta} box {size}: {t:.2} ms ({:.2} of direct), rms {rms:.2e}, max {max:.2e}",
+                t / t_direct
+            );
         }
     }
 }

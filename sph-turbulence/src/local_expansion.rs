@@ -1,0 +1,608 @@
+//! A target-clustered Biot-Savart sum for few vortices and many targets (MCVSPH's 1 % of
+//! samples at every fluid particle): [`LocalExpansionSummation`], behind the same
+//! [`BiotSavartSummation`] trait as the exact [`DirectSummation`](crate::DirectSummation)
+//! and the Barnes-Hut [`BarnesHutSummation`](crate::BarnesHutSummation).
+//!
+//! The Barnes-Hut tree groups the *vortices*; with a few hundred of them it opens almost
+//! every node. Here the *targets* are grouped: they are sorted along a Morton curve and cut
+//! into the leaves of the octree of their Morton cells (a cell with more than `box_size`
+//! targets is split into its eight children), and at each leaf ("box") every vortex far
+//! enough from it contributes the second-order Taylor expansion of its field about the box's
+//! centre, once, instead of one exact interaction per target: the sink side of a fast
+//! multipole method (the "local expansion" at the sink cell; Dehnen 2014, Comput. Astrophys.
+//! Cosmol. 1:1, section 2), taken from single vortices, without multipoles of the sources.
+//! The near vortices are summed exactly at each target, with the tree code's leaf kernel.
+//!
+//! With `r = c - x_k` (box centre minus vortex), `q = |r|^2 + eps^2`, `a = q^(-3/2)`,
+//! `b = 3 q^(-5/2)`, `e = 15 q^(-7/2)` and a target `t = c + d`, the Taylor series of the
+//! regularised kernel `K(r) = r / q^(3/2)` (Jacobian `a I - b r r^T`, Hessian
+//! `-b (delta_ij r_l + delta_il r_j + delta_jl r_i) + e r_i r_j r_l`) is
+//!
+//! `K(r + d) = r a + d a - r (r . d) b - d (r . d) b - (1/2) r |d|^2 b + (1/2) r (r . d)^2 e + O(|d|^3)`,
+//!
+//! so that the far vortices' `sum_k s_k x K(t - x_k)`, with `w_k = s_k x r`, is
+//!
+//! `u(d) = U + A x d - B d - (C d) x d - (1/2) |d|^2 W + (1/2) E[d, d]`,
+//!
+//! `U = sum a w`, `A = sum a s`, `B = sum b w r^T`, `C = sum b s r^T`, `W = sum b w`,
+//! `E_ijl = sum e w_i r_j r_l`: 45 numbers per box, accumulated once per box and vortex.
+//!
+//! - **Acceptance**: a vortex is far from a box when `2 rho < theta |r|`, `rho` the largest
+//!   distance of the box's targets from its centre (the centre of their bounding box) and
+//!   `theta` the opening angle; then `|d| / |r| < theta / 2` at every target, the bound of the
+//!   tree code's expansion at the same `theta`, and the first neglected term is of the order
+//!   `(theta / 2)^3` of that vortex's field. A box of at most [`GROUP`] targets is summed
+//!   exactly (the expansion would cost more than it saves).
+//! - **Defaults**, measured against `DirectSummation` in f32 (`tests/fast_biot_savart.rs`,
+//!   and the measurement there): `theta = 0.6`, at most 128 targets per box. On random
+//!   zero-mean strengths (the hardest sets) the relative RMS error is about 4e-3 from 50 to
+//!   40 000 vortices; 593 vortices at 59 319 targets (a jittered lattice, MCVSPH's 1 % of the
+//!   benchmark) take 2 to 2.6 times less than the direct sum, 2 373 vortices 3.8 times less.
+//! - **Determinism**: the boxes follow from the target set alone, each box sums in a fixed
+//!   order, and work items of up to [`BOXES_PER_TASK`] boxes' worth of targets run in
+//!   parallel, so the result is the same for any thread count. The portable, AVX2 and AVX-512
+//!   builds are the same source without fused multiply-adds: the same bits.
+//! - **No allocation** once the buffers have grown to the largest target and vortex sets.
+
+use crate::biot_savart::{BiotSavartSummation, LANES, VortexArrays, VortexParticles};
+use crate::tree_summation::{GROUP, Lanes, TraversalBuild, near_field_group, sort_targets};
+use rayon::prelude::*;
+use sph_core::real::PI;
+use sph_core::{Real, SimError, Vec3};
+
+/// The default number of targets per box.
+pub const DEFAULT_BOX_SIZE: usize = 128;
+
+/// Work items hold `BOXES_PER_TASK x box_size` consecutive sorted targets (a box cut by an
+/// item's end becomes two).
+const BOXES_PER_TASK: usize = 8;
+
+/// The number of far-field coefficients of a box: `U` (3), `A` (3), `B` (9), `C` (9), `W` (3)
+/// and `E` (3 x 6, symmetric in its last two indices).
+const COEFFICIENTS: usize = 45;
+
+/// A target-clustered Biot-Savart sum: the far vortices of each box of targets through a
+/// second-order local Taylor expansion about the box's centre, the near ones exactly (module
+/// documentation for the equations, the acceptance criterion and the defaults).
+#[derive(Clone, Debug)]
+pub struct LocalExpansionSummation {
+    opening_angle: Real,
+    box_size: usize,
+    /// The targets sorted along a Morton curve: `key << 32 | index`.
+    target_order: Vec<u64>,
+    /// The radix sort's second buffer.
+    sort_scratch: Vec<u64>,
+    /// The velocities in the order of `target_order`.
+    sorted_out: Vec<Vec3>,
+    /// One scratch per parallel work item.
+    scratch: Vec<BoxScratch>,
+    build: TraversalBuild,
+}
+
+/// The buffers of one work item: the box's targets in groups of [`GROUP`] lanes, the near
+/// vortices of the box at hand and the squared distances of every vortex from its centre.
+#[derive(Clone, Debug, Default)]
+struct BoxScratch {
+    leaves: Vec<(u32, u32)>,
+    groups: Vec<Lanes>,
+    near: [Vec<Real>; 6],
+    dist2: Vec<Real>,
+}
+
+impl LocalExpansionSummation {
+    /// The default opening angle `theta` (dimensionless).
+    pub const DEFAULT_OPENING_ANGLE: Real = 0.6;
+    /// The largest opening angle accepted (dimensionless).
+    pub const MAX_OPENING_ANGLE: Real = 1.0;
+    /// The largest box size accepted.
+    pub const MAX_BOX_SIZE: usize = 4096;
+
+    /// A sum with opening angle `opening_angle` (`theta`, dimensionless, in `(0, 1]`) and at
+    /// most `box_size` targets per box (in `1..=4096`).
+    pub fn new(opening_angle: Real, box_size: usize) -> Result<Self, SimError> {
+        if !(opening_angle > 0.0 && opening_angle <= Self::MAX_OPENING_ANGLE) {
+            return Err(SimError::invalid(
+                "opening_angle",
+                opening_angle,
+                format!("a number in (0, {}]", Self::MAX_OPENING_ANGLE),
+            ));
+        }
+        if !(1..=Self::MAX_BOX_SIZE).contains(&box_size) {
+            return Err(SimError::invalid(
+                "box_size",
+                box_size,
+                format!("an integer in 1..={}", Self::MAX_BOX_SIZE),
+            ));
+        }
+        Ok(Self {
+            opening_angle,
+            box_size,
+            target_order: Vec::new(),
+            sort_scratch: Vec::new(),
+            sorted_out: Vec::new(),
+            scratch: Vec::new(),
+            build: TraversalBuild::detect(),
+        })
+    }
+
+    /// The portable build even on a CPU with AVX2 or AVX-512 (the same bits; for tests and
+    /// measurements).
+    pub fn portable(mut self) -> Self {
+        self.build = TraversalBuild::Portable;
+        self
+    }
+
+    /// The name of the build in use: `portable`, `avx2` or `avx512`.
+    pub fn build_name(&self) -> &'static str {
+        match self.build {
+            TraversalBuild::Portable => "portable",
+            TraversalBuild::Avx2(_) => "avx2",
+            TraversalBuild::Avx512(_) => "avx512",
+        }
+    }
+
+    /// The opening angle `theta` (dimensionless).
+    pub fn opening_angle(&self) -> Real {
+        self.opening_angle
+    }
+
+    /// The most targets in a box.
+    pub fn box_size(&self) -> usize {
+        self.box_size
+    }
+}
+
+impl Default for LocalExpansionSummation {
+    /// The measured defaults ([`DEFAULT_OPENING_ANGLE`](Self::DEFAULT_OPENING_ANGLE),
+    /// [`DEFAULT_BOX_SIZE`]).
+    fn default() -> Self {
+        Self::new(Self::DEFAULT_OPENING_ANGLE, DEFAULT_BOX_SIZE).expect("valid defaults")
+    }
+}
+
+impl BiotSavartSummation for LocalExpansionSummation {
+    fn name(&self) -> &'static str {
+        "local"
+    }
+
+    fn velocities(&mut self, vortices: &VortexParticles, targets: &[Vec3], core_radius_m: Real, out: &mut [Vec3]) {
+        let n = out.len().min(targets.len());
+        let (out, targets) = (&mut out[..n], &targets[..n]);
+        if vortices.is_empty() || n == 0 {
+            out.fill(Vec3::zeros());
+            return;
+        }
+        sort_targets(targets, &mut self.target_order, &mut self.sort_scratch);
+        self.sorted_out.clear();
+        self.sorted_out.resize(n, Vec3::zeros());
+        let task = self.box_size * BOXES_PER_TASK;
+        let tasks = n.div_ceil(task);
+        if self.scratch.len() < tasks {
+            self.scratch.resize_with(tasks, BoxScratch::default);
+        }
+        let v = vortices.arrays();
+        let count = vortices.len();
+        let eps2 = core_radius_m * core_radius_m;
+        let (theta, box_size, build) = (self.opening_angle, self.box_size, self.build);
+        self.sorted_out
+            .par_chunks_mut(task)
+            .zip(self.target_order.par_chunks(task))
+            .zip(self.scratch[..tasks].par_iter_mut())
+            .for_each(|((out, order), scratch)| {
+                let task = BoxTask {
+                    v,
+                    count,
+                    targets,
+                    eps2,
+                    theta,
+                    box_size,
+                };
+                match build {
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: an `Avx512` exists only when the CPU reports AVX-512 F and VL
+                    // and AVX2 (`Avx512::detect`).
+                    TraversalBuild::Avx512(_proof) => unsafe { evaluate_task_avx512(&task, order, out, scratch) },
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: an `Avx2` exists only when the CPU reports AVX2 (`Avx2::detect`).
+                    TraversalBuild::Avx2(_proof) => unsafe { evaluate_task_avx2(&task, order, out, scratch) },
+                    _ => evaluate_task(&task, order, out, scratch),
+                }
+            });
+        for (&key, u) in self.target_order.iter().zip(&self.sorted_out) {
+            out[(key & 0xffff_ffff) as usize] = *u;
+        }
+    }
+}
+
+/// What every box of a call shares.
+struct BoxTask<'a> {
+    v: VortexArrays<'a>,
+    count: usize,
+    targets: &'a [Vec3],
+    eps2: Real,
+    theta: Real,
+    box_size: usize,
+}
+
+/// [`evaluate_task`] compiled for AVX2 (no fused multiply-add: the portable bits).
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn evaluate_task_avx2(task: &BoxTask<'_>, order: &[u64], out: &mut [Vec3], scratch: &mut BoxScratch) {
+    evaluate_task(task, order, out, scratch);
+}
+
+/// [`evaluate_task`] compiled for AVX-512 F and VL (32 vector registers; no fused
+/// multiply-add: the portable bits).
+///
+/// # Safety
+/// The CPU must support AVX-512 F and VL and AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,avx512f,avx512vl")]
+unsafe fn evaluate_task_avx512(task: &BoxTask<'_>, order: &[u64], out: &mut [Vec3], scratch: &mut BoxScratch) {
+    evaluate_task(task, order, out, scratch);
+}
+
+/// The velocities (with the `1 / 4 pi`) at the sorted targets `order` of one work item, box
+/// by box, into `out`.
+#[inline(always)]
+fn evaluate_task(task: &BoxTask<'_>, order: &[u64], out: &mut [Vec3], scratch: &mut BoxScratch) {
+    let mut leaves = std::mem::take(&mut scratch.leaves);
+    leaves.clear();
+    octree_leaves(order, 0, 30, task.box_size, &mut leaves);
+    for &(lo, hi) in &leaves {
+        let (lo, hi) = (lo as usize, hi as usize);
+        box_velocities(task, &order[lo..hi], scratch, &mut out[lo..hi]);
+    }
+    scratch.leaves = leaves;
+}
+
+/// The leaves of the octree of the Morton cells over `order` (sorted keys `key << 32 |
+/// index`, all in one cell of `3 x 10 - shift` leading key bits), as ranges offset by
+/// `base`, in order: a cell with at most `max` targets (or a finest cell) is a leaf, a fuller
+/// one is split into its eight children.
+fn octree_leaves(order: &[u64], base: usize, shift: u32, max: usize, out: &mut Vec<(u32, u32)>) {
+    if order.len() <= max || shift == 0 {
+        out.push((base as u32, (base + order.len()) as u32));
+        return;
+    }
+    let child = shift - 3;
+    let cell = |k: u64| (k >> 32) >> child;
+    let mut lo = 0;
+    while lo < order.len() {
+        let c = cell(order[lo]);
+        let hi = lo + order[lo..].partition_point(|&k| cell(k) == c);
+        octree_leaves(&order[lo..hi], base + lo, child, max, out);
+        lo = hi;
+    }
+}
+
+/// The velocities at the targets `order` of one box into `out`: the far vortices' local
+/// expansion about the box's centre plus the near vortices' exact sum, in groups of
+/// [`GROUP`] targets (a partial group repeats its last target in the spare lanes).
+#[inline(always)]
+fn box_velocities(task: &BoxTask<'_>, order: &[u64], scratch: &mut BoxScratch, out: &mut [Vec3]) {
+    let v = task.v;
+    let scale = 1.0 / (4.0 * PI);
+    scratch.groups.clear();
+    for chunk in order.chunks(GROUP) {
+        let mut g = Lanes::default();
+        for l in 0..GROUP {
+            let p = task.targets[(chunk[l.min(chunk.len() - 1)] & 0xffff_ffff) as usize];
+            (g.x[l], g.y[l], g.z[l]) = (p.x, p.y, p.z);
+        }
+        scratch.groups.push(g);
+    }
+    if order.len() <= GROUP {
+        // One group: every vortex exactly.
+        let mut u = Lanes::default();
+        near_field_group(v.range(0, task.count), &scratch.groups[0], task.eps2, &mut u);
+        for (l, o) in out.iter_mut().enumerate() {
+            *o = Vec3::new(u.x[l], u.y[l], u.z[l]) * scale;
+        }
+        return;
+    }
+    let mut lo = [Real::INFINITY; 3];
+    let mut hi = [Real::NEG_INFINITY; 3];
+    for g in &scratch.groups {
+        for (a, lanes) in [&g.x, &g.y, &g.z].into_iter().enumerate() {
+            for &x in lanes {
+                lo[a] = lo[a].min(x);
+                hi[a] = hi[a].max(x);
+            }
+        }
+    }
+    let c = [0, 1, 2].map(|a| 0.5 * (lo[a] + hi[a]));
+    let mut rho2: Real = 0.0;
+    for g in &scratch.groups {
+        for l in 0..GROUP {
+            let (dx, dy, dz) = (g.x[l] - c[0], g.y[l] - c[1], g.z[l] - c[2]);
+            rho2 = rho2.max(dx * dx + dy * dy + dz * dz);
+        }
+    }
+    // Far when 2 rho < theta |r|: |r|^2 > 4 rho^2 / theta^2.
+    let near2 = 4.0 * rho2 / (task.theta * task.theta);
+    scratch.dist2.resize(v.x.len(), 0.0);
+    let coefficients = far_coefficients(v, c, task.eps2, near2, &mut scratch.dist2);
+
+    let near_count = scratch.dist2[..task.count].iter().filter(|&&d| d <= near2).count();
+    for a in &mut scratch.near {
+        a.resize(near_count, 0.0);
+    }
+    let mut m = 0;
+    for k in 0..task.count {
+        if scratch.dist2[k] <= near2 {
+            for (a, src) in scratch.near.iter_mut().zip([v.x, v.y, v.z, v.sx, v.sy, v.sz]) {
+                a[m] = src[k];
+            }
+            m += 1;
+        }
+    }
+    let [x, y, z, sx, sy, sz] = &scratch.near;
+    let near = VortexArrays { x, y, z, sx, sy, sz };
+    for (out, g) in out.chunks_mut(GROUP).zip(&scratch.groups) {
+        let mut u = Lanes::default();
+        near_field_group(near, g, task.eps2, &mut u);
+        far_field_group(&coefficients, c, g, &mut u);
+        for (l, o) in out.iter_mut().enumerate() {
+            *o = Vec3::new(u.x[l], u.y[l], u.z[l]) * scale;
+        }
+    }
+}
+
+/// The far-field coefficients of a box centred at `c`, in the order `U, A, B, C, W, E` (the
+/// module's equations; `B` and `C` row-major, `E` as `E[i][p]` with `p` the symmetric pair
+/// `xx, yy, zz, xy, xz, yz`), from every vortex with `|r|^2 > near2`; `dist2` receives every
+/// vortex's `|c - x_k|^2`. Over padded arrays in blocks of [`LANES`], one accumulator per
+/// lane and coefficient, then a fixed-order horizontal sum (straight-line lane arithmetic:
+/// a near vortex is a zero weight, not a branch). Padding has zero strength and adds zero.
+#[inline(always)]
+fn far_coefficients(
+    v: VortexArrays<'_>,
+    c: [Real; 3],
+    eps2: Real,
+    near2: Real,
+    dist2: &mut [Real],
+) -> [Real; COEFFICIENTS] {
+    let mut acc = [[0.0 as Real; LANES]; COEFFICIENTS];
+    let blocks =
+        v.x.chunks_exact(LANES)
+            .zip(v.y.chunks_exact(LANES))
+            .zip(v.z.chunks_exact(LANES))
+            .zip(v.sx.chunks_exact(LANES))
+            .zip(v.sy.chunks_exact(LANES))
+            .zip(v.sz.chunks_exact(LANES))
+            .zip(dist2.chunks_exact_mut(LANES));
+    let lanes = |a: &[Real]| -> [Real; LANES] { std::array::from_fn(|l| a[l]) };
+    for ((((((x, y), z), sx), sy), sz), dist2) in blocks {
+        // Per-lane quantities first, then one lane loop per coefficient: each loop is one
+        // vector operation of the build's width (fixed-size arrays, so that the compiler
+        // sees the lane count).
+        let (x, y, z) = (lanes(x), lanes(y), lanes(z));
+        let (sx, sy, sz) = (lanes(sx), lanes(sy), lanes(sz));
+        let r: [[Real; LANES]; 3] = [
+            std::array::from_fn(|l| c[0] - x[l]),
+            std::array::from_fn(|l| c[1] - y[l]),
+            std::array::from_fn(|l| c[2] - z[l]),
+        ];
+        let r2: [Real; LANES] = std::array::from_fn(|l| r[0][l] * r[0][l] + r[1][l] * r[1][l] + r[2][l] * r[2][l]);
+        dist2.copy_from_slice(&r2);
+        let far: [Real; LANES] = std::array::from_fn(|l| if r2[l] > near2 { 1.0 } else { 0.0 });
+        let s: [[Real; LANES]; 3] = [
+            std::array::from_fn(|l| sx[l] * far[l]),
+            std::array::from_fn(|l| sy[l] * far[l]),
+            std::array::from_fn(|l| sz[l] * far[l]),
+        ];
+        let inv_q: [Real; LANES] = std::array::from_fn(|l| 1.0 / (r2[l] + eps2));
+        let a: [Real; LANES] = std::array::from_fn(|l| inv_q[l] * inv_q[l].sqrt());
+        let b: [Real; LANES] = std::array::from_fn(|l| 3.0 * a[l] * inv_q[l]);
+        let e: [Real; LANES] = std::array::from_fn(|l| 5.0 * b[l] * inv_q[l]);
+        let mut w = [[0.0 as Real; LANES]; 3];
+        for l in 0..LANES {
+            w[0][l] = s[1][l] * r[2][l] - s[2][l] * r[1][l];
+            w[1][l] = s[2][l] * r[0][l] - s[0][l] * r[2][l];
+            w[2][l] = s[0][l] * r[1][l] - s[1][l] * r[0][l];
+        }
+        let mut rr = [[0.0 as Real; LANES]; 6];
+        for l in 0..LANES {
+            rr[0][l] = r[0][l] * r[0][l];
+            rr[1][l] = r[1][l] * r[1][l];
+            rr[2][l] = r[2][l] * r[2][l];
+            rr[3][l] = r[0][l] * r[1][l];
+            rr[4][l] = r[0][l] * r[2][l];
+            rr[5][l] = r[1][l] * r[2][l];
+        }
+        for i in 0..3 {
+            let (mut bw, mut bs, mut ew) = ([0.0 as Real; LANES], [0.0 as Real; LANES], [0.0 as Real; LANES]);
+            for l in 0..LANES {
+                acc[i][l] += a[l] * w[i][l];
+                acc[3 + i][l] += a[l] * s[i][l];
+                bw[l] = b[l] * w[i][l];
+                bs[l] = b[l] * s[i][l];
+                ew[l] = e[l] * w[i][l];
+                acc[24 + i][l] += bw[l];
+            }
+            for j in 0..3 {
+                for l in 0..LANES {
+                    acc[6 + 3 * i + j][l] += bw[l] * r[j][l];
+                    acc[15 + 3 * i + j][l] += bs[l] * r[j][l];
+                }
+            }
+            for p in 0..6 {
+                for l in 0..LANES {
+                    acc[27 + 6 * i + p][l] += ew[l] * rr[p][l];
+                }
+            }
+        }
+    }
+    acc.map(|a| horizontal_sum(&a))
+}
+
+/// A fixed-order pairwise sum of the lanes.
+#[inline(always)]
+fn horizontal_sum(a: &[Real; LANES]) -> Real {
+    ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7]))
+}
+
+/// Adds the far field `U + A x d - B d - (C d) x d - (1/2) |d|^2 W + (1/2) E[d, d]` (without
+/// the `1 / 4 pi`) at each target lane of `t`, `d = t - c`, to `u` (lanes in parallel,
+/// straight-line vector arithmetic).
+#[inline(always)]
+fn far_field_group(k: &[Real; COEFFICIENTS], c: [Real; 3], t: &Lanes, u: &mut Lanes) {
+    for l in 0..GROUP {
+        let d = [t.x[l] - c[0], t.y[l] - c[1], t.z[l] - c[2]];
+        let f = far_field_at(k, d);
+        u.x[l] += f[0];
+        u.y[l] += f[1];
+        u.z[l] += f[2];
+    }
+}
+
+/// The far field at one offset `d` from the box centre.
+#[inline(always)]
+fn far_field_at(k: &[Real; COEFFICIENTS], d: [Real; 3]) -> [Real; 3] {
+    let dd = [
+        d[0] * d[0],
+        d[1] * d[1],
+        d[2] * d[2],
+        2.0 * d[0] * d[1],
+        2.0 * d[0] * d[2],
+        2.0 * d[1] * d[2],
+    ];
+    let norm2 = dd[0] + dd[1] + dd[2];
+    let cd = [
+        k[15] * d[0] + k[16] * d[1] + k[17] * d[2],
+        k[18] * d[0] + k[19] * d[1] + k[20] * d[2],
+        k[21] * d[0] + k[22] * d[1] + k[23] * d[2],
+    ];
+    let a_x_d = cross([k[3], k[4], k[5]], d);
+    let cd_x_d = cross(cd, d);
+    let mut f = [0.0; 3];
+    for i in 0..3 {
+        let bd = k[6 + 3 * i] * d[0] + k[7 + 3 * i] * d[1] + k[8 + 3 * i] * d[2];
+        let e = &k[27 + 6 * i..33 + 6 * i];
+        let edd = e[0] * dd[0] + e[1] * dd[1] + e[2] * dd[2] + e[3] * dd[3] + e[4] * dd[4] + e[5] * dd[5];
+        f[i] = k[i] + a_x_d[i] - bd - cd_x_d[i] - 0.5 * norm2 * k[24 + i] + 0.5 * edd;
+    }
+    f
+}
+
+#[inline(always)]
+fn cross(a: [Real; 3], b: [Real; 3]) -> [Real; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `s x K(t - x)` in f64.
+    fn exact(x: [f64; 3], s: [f64; 3], t: [f64; 3], eps: f64) -> [f64; 3] {
+        let r = [t[0] - x[0], t[1] - x[1], t[2] - x[2]];
+        let q = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + eps * eps;
+        let f = q.powf(-1.5);
+        [
+            (s[1] * r[2] - s[2] * r[1]) * f,
+            (s[2] * r[0] - s[0] * r[2]) * f,
+            (s[0] * r[1] - s[1] * r[0]) * f,
+        ]
+    }
+
+    /// One far vortex: the expansion's error falls as the cube of `|d| / |r|` (halving `|d|`
+    /// divides it by about 8), so every second-order term is there with its sign; a missing
+    /// or wrong term would leave an error falling as `|d|` or `|d|^2`.
+    #[test]
+    fn the_expansion_of_one_vortex_is_third_order_in_the_offset() {
+        let x = [0.3f64, -0.2, 0.5];
+        let s = [0.7f64, -0.4, 0.9];
+        let c = [0.0f64; 3];
+        let eps = 0.05f64;
+        let mut v = VortexParticles::new();
+        v.push(
+            Vec3::new(x[0] as Real, x[1] as Real, x[2] as Real),
+            Vec3::new(s[0] as Real, s[1] as Real, s[2] as Real),
+        );
+        let mut dist2 = vec![0.0; LANES];
+        let k = far_coefficients(v.arrays(), [0.0; 3], (eps * eps) as Real, 0.0, &mut dist2);
+        let dir = [0.48f64, -0.6, 0.64];
+        let mut previous = None;
+        for size in [0.08f64, 0.04, 0.02] {
+            let d = dir.map(|a| a * size);
+            let t = [c[0] + d[0], c[1] + d[1], c[2] + d[2]];
+            let want = exact(x, s, t, eps);
+            let got = far_field_at(&k, d.map(|a| a as Real));
+            let err = (0..3).map(|i| (got[i] as f64 - want[i]).powi(2)).sum::<f64>().sqrt();
+            let norm = want.iter().map(|a| a * a).sum::<f64>().sqrt();
+            let rel = err / norm;
+            println!("|d| = {size}: relative error {rel:.3e}");
+            if let Some(p) = previous {
+                let ratio: f64 = rel / p;
+                assert!((0.08..0.2).contains(&ratio), "error ratio {ratio} at |d| = {size}");
+            }
+            previous = Some(rel);
+        }
+    }
+
+    /// The leaves of the targets' Morton octree: consecutive, covering, at most `max` targets
+    /// unless a finest cell holds more, and each a Morton cell (its keys share the prefix of
+    /// its level), so that a box is compact.
+    #[test]
+    fn octree_leaves_cover_the_targets_in_cells_of_at_most_max() {
+        let mut targets = Vec::new();
+        for i in 0..20 {
+            for j in 0..20 {
+                for k in 0..20 {
+                    targets.push(Vec3::new(i as Real, j as Real, (k * k) as Real * 0.05));
+                }
+            }
+        }
+        // Ten copies of one point: a finest cell fuller than `max`.
+        targets.extend(std::iter::repeat_n(Vec3::new(3.0, 3.0, 3.0), 10));
+        let (mut order, mut scratch) = (Vec::new(), Vec::new());
+        sort_targets(&targets, &mut order, &mut scratch);
+        let mut leaves = Vec::new();
+        octree_leaves(&order, 0, 30, 8, &mut leaves);
+        let mut next = 0;
+        for &(lo, hi) in &leaves {
+            let (lo, hi) = (lo as usize, hi as usize);
+            assert_eq!(lo, next, "consecutive");
+            assert!(hi > lo, "not empty");
+            next = hi;
+            let keys: Vec<u64> = order[lo..hi].iter().map(|k| k >> 32).collect();
+            if hi - lo > 8 {
+                assert!(
+                    keys.iter().all(|&k| k == keys[0]),
+                    "only a finest cell holds more than max"
+                );
+            }
+            // The common prefix is a whole number of levels: the leaf is one Morton cell.
+            let differing = keys.iter().fold(0, |acc, &k| acc | (k ^ keys[0]));
+            let level_bits = (64 - differing.leading_zeros()).div_ceil(3) * 3;
+            let cell = |k: u64| k >> level_bits;
+            assert!(keys.iter().all(|&k| cell(k) == cell(keys[0])));
+            if lo > 0 {
+                assert_ne!(cell(order[lo - 1] >> 32), cell(keys[0]), "the cell starts at the leaf");
+            }
+        }
+        assert_eq!(next, targets.len(), "covering");
+    }
+
+    /// A vortex inside the near radius gets no far-field weight, and every vortex's distance
+    /// is reported.
+    #[test]
+    fn near_vortices_are_left_out_of_the_coefficients() {
+        let mut v = VortexParticles::new();
+        v.push(Vec3::new(0.1, 0.0, 0.0), Vec3::new(0.0, 0.0, 1.0));
+        let mut dist2 = vec![-1.0; LANES];
+        let k = far_coefficients(v.arrays(), [0.0; 3], 1e-4, 0.02, &mut dist2);
+        assert!(k.iter().all(|&c| c == 0.0), "{k:?}");
+        assert!((dist2[0] - 0.01).abs() < 1e-7);
+        assert!(dist2[1..].iter().all(|&d| d == 0.0), "the padding sits at the origin");
+    }
+}
