@@ -129,8 +129,8 @@ fn every_solver_under_every_turbulence_model_allocates_nothing_after_warm_up() {
     }
 }
 
-/// The Barnes-Hut tree code (the default summation from 20 000 vortex particles on) and the
-/// local expansions (from 100) reuse their tree, box and target buffers: the full sum and
+/// The Barnes-Hut tree code (the default summation from 16 000 vortex particles on) and the
+/// local expansions (from 200) reuse their tree, box and target buffers: the full sum and
 /// MCVSPH with every particle a sample, summed by each.
 #[test]
 fn the_tree_and_local_summations_allocate_nothing_after_warm_up() {

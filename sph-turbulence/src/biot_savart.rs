@@ -275,10 +275,9 @@ fn direct_sum(v: VortexArrays<'_>, targets: &[Vec3], core_radius_m: Real, out: &
         .for_each(|(o, t)| direct_chunk(v, t, o, eps2, build));
 }
 
-/// The direct sum at one chunk of targets on the calling thread, with the given build (also
-/// the near field of [`crate::LocalExpansionSummation`]), over arrays padded to a multiple of
-/// [`LANES`].
-pub(crate) fn direct_chunk(v: VortexArrays<'_>, targets: &[Vec3], out: &mut [Vec3], eps2: Real, build: DirectBuild) {
+/// The direct sum at one chunk of targets on the calling thread, with the given build, over
+/// arrays padded to a multiple of [`LANES`].
+fn direct_chunk(v: VortexArrays<'_>, targets: &[Vec3], out: &mut [Vec3], eps2: Real, build: DirectBuild) {
     debug_assert!(v.x.len().is_multiple_of(LANES), "vortex arrays padded to {LANES}");
     match build {
         #[cfg(all(target_arch = "x86_64", not(feature = "f64")))]

@@ -14,7 +14,7 @@
 //!                 "sign": "physical", "limiter": false},
 //!  "loss": "within_step",
 //!  "summation": {"method": "auto", "opening_angle": 0.7, "leaf_size": 32, "local_opening_angle": 0.6,
-//!                "box_size": 128, "local_from_vortices": 100, "tree_from_vortices": 20000}}
+//!                "box_size": 128, "local_from_vortices": 200, "tree_from_vortices": 16000}}
 //! ```
 
 use crate::biot_savart::{BiotSavartSummation, DirectSummation, VortexVolume};
@@ -41,8 +41,8 @@ pub struct FullBiotSavartParams {
     /// [`WithinStep`](LossReading::WithinStep), as for MCVSPH.
     pub loss: LossReading,
     /// The JSON block `summation`: how Eq. (26) is summed. Default `auto`: the exact sum
-    /// below 100 fluid particles, the target-clustered local expansions (within about 0.5 %
-    /// of it) below 20 000, the Barnes-Hut tree code (within about 1 %) from there on
+    /// below 200 fluid particles, the target-clustered local expansions (within about 0.5 %
+    /// of it) below 16 000, the Barnes-Hut tree code (within about 1 %) from there on
     /// ([`SummationParams`]); `{"method": "direct"}` is the paper's exact baseline.
     pub summation: SummationParams,
 }
@@ -159,7 +159,7 @@ impl TurbulenceModel for FullBiotSavartModel {
 
     /// The vorticity loss of Alg. 1.
     fn observe(&mut self, ctx: &StepContext<'_>) -> Result<(), SimError> {
-        self.corrector.observe(ctx);
+        self.corrector.observe(ctx, None);
         Ok(())
     }
 
@@ -226,8 +226,8 @@ mod tests {
                     "leaf_size": 32,
                     "local_opening_angle": 0.6 as Real,
                     "box_size": 128,
-                    "local_from_vortices": 100,
-                    "tree_from_vortices": 20000
+                    "local_from_vortices": 200,
+                    "tree_from_vortices": 16000
                 }
             })
         );

@@ -14,7 +14,8 @@
 //! the vorticity loss of Alg. 1 ([`VorticityLoss`], shared with VRSPH), the pre-sampled
 //! subset ([`VortexSampleSet`]), and the Monte Carlo Biot-Savart velocity
 //! ([`MonteCarloBiotSavart`]) whose summation is a trait ([`BiotSavartSummation`]: the
-//! direct sum [`DirectSummation`], the Barnes-Hut tree code [`BarnesHutSummation`], and
+//! direct sum [`DirectSummation`], the target-clustered local expansions
+//! [`LocalExpansionSummation`], the Barnes-Hut tree code [`BarnesHutSummation`], and
 //! [`AutoSummation`], which picks one by the vortex count; the block `summation`,
 //! [`SummationParams`]).
 //!
@@ -22,7 +23,8 @@
 //! validation: the block `correction` ([`VortexCorrectionParams`]: `c`, core radius, stage,
 //! sign, limiter) of MCVSPH and the full sum, and the key `loss` ([`LossReading`], read by
 //! one [`LossTracker`]) of MCVSPH, the full sum and VRSPH; MCVSPH adds the block `sampling`
-//! ([`VortexSamplingParams`]). Blocks are nested in the JSON and refuse unknown keys.
+//! ([`VortexSamplingParams`]) and the key `loss_region` ([`LossMeasurement`], with
+//! [`LossRegion`]). Blocks are nested in the JSON and refuse unknown keys.
 //!
 //! Per-particle state and outputs are registered as fields on the fluid, so that they follow
 //! reordering and removal and exporters write them by name: `vorticity_loss` (MCVSPH, the
@@ -60,12 +62,12 @@ pub use correction_params::{CorrectionSign, LossReading, VortexCorrectionParams}
 pub use full_biot_savart::{FullBiotSavartModel, FullBiotSavartParams};
 pub use local_expansion::LocalExpansionSummation;
 pub use loss_reading::{CARRIED_VORTICITY_FIELD, CARRIED_VORTICITY_VALID_FIELD, LossTracker};
-pub use mcvsph::{McvsphModel, McvsphParams};
+pub use mcvsph::{LossMeasurement, McvsphModel, McvsphParams};
 pub use micropolar::{MICRO_ROTATION_FIELD, MicropolarCoefficients, MicropolarModel, MicropolarParams};
 pub use sampling::{SampleStrength, VORTEX_SAMPLE_FIELD, VortexSampleSet, VortexSamplingParams};
 pub use summation_params::{AutoSummation, SummationMethod, SummationParams};
 pub use tree_summation::BarnesHutSummation;
-pub use vorticity_loss::{VORTICITY_LOSS_FIELD, VorticityLoss};
+pub use vorticity_loss::{LossRegion, VORTICITY_LOSS_FIELD, VorticityLoss};
 pub use vrsph::{STREAM_FUNCTION_FIELD, VorticityRefinementModel, VorticityRefinementParams};
 
 /// sph-core's stage of a velocity correction, the `stage` of [`VortexCorrectionParams`].

@@ -30,19 +30,25 @@
 //! - **Acceptance**: a vortex is far from a box when `2 rho < theta |r|`, `rho` the largest
 //!   distance of the box's targets from its centre (the centre of their bounding box) and
 //!   `theta` the opening angle; then `|d| / |r| < theta / 2` at every target, the bound of the
-//!   tree code's expansion at the same `theta`, and the first neglected term is of the order
-//!   `(theta / 2)^3` of that vortex's field. A box of at most [`GROUP`] targets is summed
-//!   exactly (the expansion would cost more than it saves).
+//!   tree code's expansion at the same `theta`, and the first neglected term is at most about
+//!   `4 (theta / 2)^3` of that vortex's field (the worst direction; 0.13 at `theta` = 0.6, the
+//!   error of the sum being far smaller, below). A vortex within 10 um of a box centre is
+//!   always near. A box of at most [`GROUP`] targets is summed exactly (the expansion would
+//!   cost more than it saves).
 //! - **Defaults**, measured against `DirectSummation` in f32 (`tests/fast_biot_savart.rs`,
 //!   and the measurement there): `theta = 0.6`, at most 128 targets per box. On random
 //!   zero-mean strengths (the hardest sets) the relative RMS error is about 4e-3 from 50 to
 //!   40 000 vortices; 593 vortices at 59 319 targets (a jittered lattice, MCVSPH's 1 % of the
-//!   benchmark) take 2 to 2.6 times less than the direct sum, 2 373 vortices 3.8 times less.
+//!   benchmark) take 0.55 of the direct sum's time, 2 373 vortices 0.30 (one run; the table
+//!   in `docs/methods.md` section 10.4).
 //! - **Determinism**: the boxes follow from the target set alone, each box sums in a fixed
 //!   order, and work items of up to [`BOXES_PER_TASK`] boxes' worth of targets run in
 //!   parallel, so the result is the same for any thread count. The portable, AVX2 and AVX-512
 //!   builds are the same source without fused multiply-adds: the same bits.
-//! - **No allocation** once the buffers have grown to the largest target and vortex sets.
+//! - **No allocation** once the buffers have grown: the per-item buffers of near vortices,
+//!   target groups and leaves are reserved for the whole vortex set and the largest item at
+//!   each call, so that a later call of the same or smaller sizes allocates nothing, whatever
+//!   the geometry.
 
 use crate::biot_savart::{BiotSavartSummation, LANES, VortexArrays, VortexParticles};
 use crate::tree_summation::{GROUP, Lanes, TraversalBuild, near_field_group, sort_targets};
@@ -56,6 +62,11 @@ pub const DEFAULT_BOX_SIZE: usize = 128;
 /// Work items hold `BOXES_PER_TASK x box_size` consecutive sorted targets (a box cut by an
 /// item's end becomes two).
 const BOXES_PER_TASK: usize = 8;
+
+/// The smallest distance of a far vortex from a box centre (m): closer vortices are summed
+/// exactly. Below it `q^(-7/2)` of the expansion overflows f32 without a core (at `q` near
+/// `1e-11 m^2`); only a box of coincident or nearly coincident targets meets it.
+const MIN_FAR_DISTANCE_M: Real = 1e-5;
 
 /// The number of far-field coefficients of a box: `U` (3), `A` (3), `B` (9), `C` (9), `W` (3)
 /// and `E` (3 x 6, symmetric in its last two indices).
@@ -87,6 +98,20 @@ struct BoxScratch {
     groups: Vec<Lanes>,
     near: [Vec<Real>; 6],
     dist2: Vec<Real>,
+}
+
+impl BoxScratch {
+    /// Room for every vortex (`padded` entries) near and for the leaves and groups of
+    /// `targets` targets, so that no box of a call of these sizes allocates.
+    fn reserve(&mut self, padded: usize, targets: usize) {
+        for a in &mut self.near {
+            a.reserve(padded.saturating_sub(a.len()));
+        }
+        self.dist2.reserve(padded.saturating_sub(self.dist2.len()));
+        self.groups
+            .reserve((targets / GROUP + 1).saturating_sub(self.groups.len()));
+        self.leaves.reserve(targets.saturating_sub(self.leaves.len()));
+    }
 }
 
 impl LocalExpansionSummation {
@@ -179,6 +204,9 @@ impl BiotSavartSummation for LocalExpansionSummation {
         let tasks = n.div_ceil(task);
         if self.scratch.len() < tasks {
             self.scratch.resize_with(tasks, BoxScratch::default);
+        }
+        for scratch in &mut self.scratch[..tasks] {
+            scratch.reserve(vortices.arrays().x.len(), task);
         }
         let v = vortices.arrays();
         let count = vortices.len();
@@ -322,8 +350,9 @@ fn box_velocities(task: &BoxTask<'_>, order: &[u64], scratch: &mut BoxScratch, o
             rho2 = rho2.max(dx * dx + dy * dy + dz * dz);
         }
     }
-    // Far when 2 rho < theta |r|: |r|^2 > 4 rho^2 / theta^2.
-    let near2 = 4.0 * rho2 / (task.theta * task.theta);
+    // Far when 2 rho < theta |r|: |r|^2 > 4 rho^2 / theta^2; and never within
+    // `MIN_FAR_DISTANCE_M` of the centre (a box of coincident targets has `rho = 0`).
+    let near2 = (4.0 * rho2 / (task.theta * task.theta)).max(MIN_FAR_DISTANCE_M * MIN_FAR_DISTANCE_M);
     scratch.dist2.resize(v.x.len(), 0.0);
     let coefficients = far_coefficients(v, c, task.eps2, near2, &mut scratch.dist2);
 
@@ -389,13 +418,10 @@ fn far_coefficients(
         ];
         let r2: [Real; LANES] = std::array::from_fn(|l| r[0][l] * r[0][l] + r[1][l] * r[1][l] + r[2][l] * r[2][l]);
         dist2.copy_from_slice(&r2);
-        let far: [Real; LANES] = std::array::from_fn(|l| if r2[l] > near2 { 1.0 } else { 0.0 });
-        let s: [[Real; LANES]; 3] = [
-            std::array::from_fn(|l| sx[l] * far[l]),
-            std::array::from_fn(|l| sy[l] * far[l]),
-            std::array::from_fn(|l| sz[l] * far[l]),
-        ];
-        let inv_q: [Real; LANES] = std::array::from_fn(|l| 1.0 / (r2[l] + eps2));
+        let s: [[Real; LANES]; 3] = [sx, sy, sz];
+        // A near vortex (and padding) gets `1 / q = 0`, so `a = b = e = 0` and it adds
+        // exactly zero, also where `q` is zero (a vortex at the centre without a core).
+        let inv_q: [Real; LANES] = std::array::from_fn(|l| if r2[l] > near2 { 1.0 / (r2[l] + eps2) } else { 0.0 });
         let a: [Real; LANES] = std::array::from_fn(|l| inv_q[l] * inv_q[l].sqrt());
         let b: [Real; LANES] = std::array::from_fn(|l| 3.0 * a[l] * inv_q[l]);
         let e: [Real; LANES] = std::array::from_fn(|l| 5.0 * b[l] * inv_q[l]);
@@ -591,6 +617,35 @@ mod tests {
             }
         }
         assert_eq!(next, targets.len(), "covering");
+    }
+
+    /// Without a core, a vortex exactly at a box's centre (a lattice box of 5^3 targets, one
+    /// of them the centre) and padding at the origin (a box centred there, 3 vortices padded
+    /// to 8) give no NaN, and the velocities match the direct sum.
+    #[test]
+    fn a_vortex_at_the_box_centre_without_a_core_gives_no_nan() {
+        for offset in [0.0 as Real, -0.04] {
+            let mut targets = Vec::new();
+            for i in 0..5 {
+                for j in 0..5 {
+                    for k in 0..5 {
+                        targets.push(Vec3::new(i as Real, j as Real, k as Real) * 0.02 + Vec3::repeat(offset));
+                    }
+                }
+            }
+            let mut v = VortexParticles::new();
+            v.push(Vec3::repeat(0.04 + offset), Vec3::new(0.0, 0.0, 1e-3));
+            v.push(Vec3::new(0.9, 0.1, 0.2), Vec3::new(1e-3, 0.0, 0.0));
+            v.push(Vec3::new(-0.7, 0.3, 0.5), Vec3::new(0.0, 1e-3, 0.0));
+            let mut out = vec![Vec3::zeros(); targets.len()];
+            let mut exact = out.clone();
+            LocalExpansionSummation::default().velocities(&v, &targets, 0.0, &mut out);
+            crate::DirectSummation::new().velocities(&v, &targets, 0.0, &mut exact);
+            for (a, e) in out.iter().zip(&exact) {
+                assert!(a.iter().all(|c| c.is_finite()), "offset {offset}: {a:?}");
+                assert!((a - e).norm() <= 2e-3 * e.norm(), "offset {offset}: {a:?} vs {e:?}");
+            }
+        }
     }
 
     /// A vortex inside the near radius gets no far-field weight, and every vortex's distance

@@ -17,10 +17,10 @@
 //! The carried fields follow reordering and removal as every registered field does.
 
 use crate::correction_params::LossReading;
-use crate::vorticity_loss::{VORTICITY_LOSS_FIELD, VorticityLoss};
+use crate::vorticity_loss::{LossRegion, VORTICITY_LOSS_FIELD, VorticityLoss};
 use rayon::prelude::*;
 use sph_core::operators::{BoundaryField, curl};
-use sph_core::{Boundary, CorrectionStage, FieldId, Fluid, Neighborhood, SimError, StepContext, Vec3};
+use sph_core::{Boundary, CorrectionStage, FieldId, Fluid, Neighborhood, Real, SimError, StepContext, Vec3};
 
 /// The exported per-particle field holding the vorticity carried into the next step by the
 /// Lagrangian reading (1/s).
@@ -38,6 +38,9 @@ pub struct LossTracker {
     loss_field: Option<FieldId>,
     carried_field: Option<FieldId>,
     valid_field: Option<FieldId>,
+    /// Where the loss of this step is measured, if not everywhere.
+    region: LossRegion,
+    restricted: bool,
     correction_curl: Vec<Vec3>,
     /// Zeros, one per boundary particle: the walls' value of the correction.
     wall_zeros: Vec<Vec3>,
@@ -73,7 +76,24 @@ impl LossTracker {
     /// within-step loss and `omega_next`; for the Lagrangian reading the loss becomes the
     /// carried vorticity minus `curl(u(n))`.
     pub fn observe(&mut self, ctx: &StepContext<'_>) {
-        self.loss.compute(ctx);
+        self.observe_around(ctx, None);
+    }
+
+    /// [`observe`](Self::observe), measuring the loss only around the particles whose
+    /// `flags` exceed 1/2 (a Monte Carlo estimator's samples, [`LossRegion::around`]) when
+    /// `flags` is given and the reading allows it: the Lagrangian reading carries a
+    /// prediction on every particle and is measured everywhere.
+    pub fn observe_around(&mut self, ctx: &StepContext<'_>, flags: Option<&[Real]>) {
+        self.restricted = false;
+        if let Some(flags) = flags
+            && self.reading != LossReading::Lagrangian
+            && flags.len() == ctx.fluid.len()
+        {
+            self.region.around(flags, ctx.neighbors);
+            self.restricted = true;
+        }
+        let region = self.restricted.then_some(&self.region);
+        self.loss.compute_in(ctx, region);
         if let (Some(carried), Some(valid)) = (self.carried_field, self.valid_field) {
             let fields = &ctx.fluid.fields;
             self.loss
@@ -100,8 +120,9 @@ impl LossTracker {
             ));
         }
         if self.reading.remeasures_at(stage) {
+            let region = self.restricted.then_some(&self.region);
             self.loss
-                .remeasure_against(ctx.fluid, ctx.boundary, ctx.neighbors, &ctx.fluid.velocities);
+                .remeasure_against(ctx.fluid, ctx.boundary, ctx.neighbors, &ctx.fluid.velocities, region);
         }
         if let Some(field) = self.loss_field {
             ctx.fluid.fields.vector_mut(field).copy_from_slice(self.loss.loss());

@@ -18,9 +18,9 @@
 //!  "sampling": {"fraction": 0.01, "samples": null, "seed": null},
 //!  "correction": {"volume_coefficient": 0.05, "core_radius_m": null, "stage": "after_projection",
 //!                 "sign": "physical", "limiter": false},
-//!  "loss": "within_step",
+//!  "loss": "within_step", "loss_region": "near_samples",
 //!  "summation": {"method": "auto", "opening_angle": 0.7, "leaf_size": 32, "local_opening_angle": 0.6,
-//!                "box_size": 128, "local_from_vortices": 100, "tree_from_vortices": 20000}}
+//!                "box_size": 128, "local_from_vortices": 200, "tree_from_vortices": 16000}}
 //! ```
 
 use crate::biot_savart::{BiotSavartSummation, DirectSummation, VortexVolume};
@@ -50,9 +50,13 @@ pub struct McvsphParams {
     /// How the vorticity loss is read (JSON key `loss`). Default
     /// [`WithinStep`](LossReading::WithinStep), `omega_next - curl(u_bar)`, as Alg. 1 reads.
     pub loss: LossReading,
+    /// Where the loss is measured (JSON key `loss_region`). Default
+    /// [`NearSamples`](LossMeasurement::NearSamples): only where the smoothing of Eq. (28)
+    /// reads it.
+    pub loss_region: LossMeasurement,
     /// The JSON block `summation`: how Eq. (26) is summed. Default `auto`: the direct sum
-    /// below 100 vortex particles, the target-clustered local expansions below 20 000 (1 %
-    /// of 2 M fluid particles), the Barnes-Hut tree code from there on ([`SummationParams`]).
+    /// below 200 vortex particles, the target-clustered local expansions below 16 000 (1 %
+    /// of 1.6 M fluid particles), the Barnes-Hut tree code from there on ([`SummationParams`]).
     pub summation: SummationParams,
 }
 
@@ -66,6 +70,26 @@ impl McvsphParams {
         self.summation.validate(&format!("{path}.{}", SummationParams::KEY))?;
         validate_correction(&self.correction, self.loss, path)
     }
+}
+
+/// Where MCVSPH measures the vorticity loss of Alg. 1 (the JSON key `loss_region`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LossMeasurement {
+    /// At the samples and their fluid neighbours, the support of the smoothing of Eq. (28),
+    /// which is all the correction reads ([`sph_core`]'s curl on one more ring of
+    /// neighbours, for the Laplacian): the same correction as
+    /// [`Everywhere`](Self::Everywhere), bit for bit, for about half the cost at 1 % of
+    /// samples. The exported `vorticity_loss` is zero elsewhere. A sample drawn during a
+    /// step (replacing one that left the fluid, or added as the fluid grows) carries on that
+    /// step only the loss of those of its neighbours that lie near other samples (usually
+    /// none). With cluster strengths, which read the loss everywhere, or the
+    /// Lagrangian reading, which carries a prediction on every particle, the loss is measured
+    /// everywhere regardless.
+    #[default]
+    NearSamples,
+    /// At every fluid particle (for a complete exported `vorticity_loss` field).
+    Everywhere,
 }
 
 /// MCVSPH (Ye et al. 2024, Alg. 2) with an interchangeable Biot-Savart summation.
@@ -220,7 +244,13 @@ impl TurbulenceModel for McvsphModel {
 
     /// The vorticity loss of Alg. 1 from `u(n)`, `a` and `dt`.
     fn observe(&mut self, ctx: &StepContext<'_>) -> Result<(), SimError> {
-        self.corrector.observe(ctx);
+        let near_samples = self.params.loss_region == LossMeasurement::NearSamples
+            && self.params.sampling.strength == SampleStrength::Smoothed;
+        let flags = match self.samples.as_ref().and_then(|s| s.field()) {
+            Some(field) if near_samples => Some(ctx.fluid.fields.scalar(field)),
+            _ => None,
+        };
+        self.corrector.observe(ctx, flags);
         Ok(())
     }
 
@@ -298,14 +328,15 @@ mod tests {
                     "limiter": false
                 },
                 "loss": "within_step",
+                "loss_region": "near_samples",
                 "summation": {
                     "method": "auto",
                     "opening_angle": 0.7 as Real,
                     "leaf_size": 32,
                     "local_opening_angle": 0.6 as Real,
                     "box_size": 128,
-                    "local_from_vortices": 100,
-                    "tree_from_vortices": 20000
+                    "local_from_vortices": 200,
+                    "tree_from_vortices": 16000
                 }
             })
         );

@@ -251,6 +251,13 @@ impl VortexSampleSet {
         &self.indices
     }
 
+    /// The scalar field [`VORTEX_SAMPLE_FIELD`] that marks the samples (1) among the fluid
+    /// particles, once [`draw`](Self::draw) ran. It follows the fluid's reordering, so it is
+    /// current at any point of a step, also before [`sync`](Self::sync).
+    pub fn field(&self) -> Option<FieldId> {
+        self.field
+    }
+
     /// Samples replaced by the last [`sync`](Self::sync).
     pub fn replaced_last(&self) -> usize {
         self.replaced_last

@@ -8,7 +8,7 @@
 //! ```json
 //! "summation": {"method": "auto", "opening_angle": 0.7, "leaf_size": 32,
 //!               "local_opening_angle": 0.6, "box_size": 128,
-//!               "local_from_vortices": 100, "tree_from_vortices": 20000}
+//!               "local_from_vortices": 200, "tree_from_vortices": 16000}
 //! ```
 
 use crate::biot_savart::{BiotSavartSummation, DirectSummation, VortexParticles};
@@ -50,19 +50,19 @@ pub struct SummationParams {
     pub leaf_size: usize,
     /// The local expansions' opening angle (dimensionless, in (0, 1]). Default 0.6: relative
     /// RMS error about 4e-3 on random zero-mean strengths from 50 to 40 000 vortices
-    /// (`tests/fast_biot_savart.rs`); 0.7 gives about 7e-3.
+    /// (`tests/fast_biot_savart.rs`); 0.7 gives about 7.5e-3.
     pub local_opening_angle: Real,
     /// The most targets in a box of the local expansions (1 to 4096). Default 128.
     pub box_size: usize,
     /// With `auto`: the fewest vortex particles summed by the local expansions (at least 1).
-    /// Default 100: at 59 319 targets, 50 vortices took 1.2 ms direct and 1.6 ms by the local
-    /// expansions, 150 vortices 2.2 and 1.8 ms (one run on 2 cores, `docs/methods.md`
-    /// section 10).
+    /// Default 200: at 59 319 targets, 150 vortices took 1.55 ms direct and 1.77 ms by the
+    /// local expansions, 593 vortices 5.4 and 2.9 ms (one run on 2 cores, `docs/methods.md`
+    /// section 10.4; another run put the crossover near 100).
     pub local_from_vortices: usize,
     /// With `auto`: the fewest vortex particles summed by the tree (at least
-    /// `local_from_vortices`). Default 20 000: at 59 319 targets, 12 000 vortices took 30 ms
-    /// by the local expansions and 42 ms by the tree, 24 000 vortices 58 and 56 ms, 40 000
-    /// vortices 96 and 56 ms (one run on 2 cores).
+    /// `local_from_vortices`). Default 16 000: at 59 319 targets, 12 000 vortices took 30 ms
+    /// by the local expansions and 34 ms by the tree, 24 000 vortices 59 and 51 ms (one run on
+    /// 2 cores; another run put the crossover near 22 000).
     pub tree_from_vortices: usize,
 }
 
@@ -74,8 +74,8 @@ impl Default for SummationParams {
             leaf_size: BarnesHutSummation::DEFAULT_LEAF_SIZE,
             local_opening_angle: LocalExpansionSummation::DEFAULT_OPENING_ANGLE,
             box_size: DEFAULT_BOX_SIZE,
-            local_from_vortices: 100,
-            tree_from_vortices: 20_000,
+            local_from_vortices: 200,
+            tree_from_vortices: 16_000,
         }
     }
 }

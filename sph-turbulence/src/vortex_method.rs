@@ -49,9 +49,11 @@ impl VortexCorrector {
     }
 
     /// Alg. 1: the vorticity loss from `u(n)`, `a` and `dt`, read as `loss` says (timed).
-    pub(crate) fn observe(&mut self, ctx: &StepContext<'_>) {
+    /// With `flags`, the loss is measured only around the particles they mark (a Monte Carlo
+    /// estimator's samples; [`LossTracker::observe_around`]).
+    pub(crate) fn observe(&mut self, ctx: &StepContext<'_>, flags: Option<&[Real]>) {
         let started = Instant::now();
-        self.loss.observe(ctx);
+        self.loss.observe_around(ctx, flags);
         self.counters.loss_s = started.elapsed().as_secs_f64();
     }
 

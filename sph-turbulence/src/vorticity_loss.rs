@@ -33,6 +33,41 @@ fn axial(g: &Mat3) -> Vec3 {
 /// The name of the exported per-particle field holding the loss (1/s).
 pub const VORTICITY_LOSS_FIELD: &str = "vorticity_loss";
 
+/// Where [`VorticityLoss`] measures the loss: every fluid particle, or only the particles a
+/// Monte Carlo estimator reads, the samples and their fluid neighbours (the support of the
+/// smoothing of Eq. (28)), with `curl(u(n))` on their neighbours as well (the Laplacian of
+/// Eq. (18) reads it there). Elsewhere the loss, `omega_n` and `omega_next` are zero.
+///
+/// At MCVSPH's 1 % of samples the loss is read at about a quarter of the particles and
+/// `curl(u(n))` needed at nine in ten (`docs/methods.md` section 10.1); the values at the
+/// particles measured are those of the full measurement, bit for bit.
+#[derive(Clone, Debug, Default)]
+pub struct LossRegion {
+    /// 1 where the loss is measured.
+    loss: Vec<u8>,
+}
+
+impl LossRegion {
+    /// The region around the particles whose `flags` exceed 1/2 (one flag per fluid
+    /// particle): they and their fluid neighbours carry the loss (`curl(u(n))` is measured
+    /// on one more ring, found while the pass walks each particle's neighbours).
+    pub fn around(&mut self, flags: &[Real], nb: &Neighborhood) {
+        self.loss.clear();
+        self.loss.resize(flags.len(), 0);
+        for (i, _) in flags.iter().enumerate().filter(|(_, f)| **f > 0.5) {
+            self.loss[i] = 1;
+            for &j in nb.fluid.neighbors(i) {
+                self.loss[j as usize] = 1;
+            }
+        }
+    }
+
+    /// The number of particles where the loss is measured.
+    pub fn loss_count(&self) -> usize {
+        self.loss.iter().filter(|&&m| m == 1).count()
+    }
+}
+
 /// The vorticity-loss pass with reusable buffers (no allocation once they have grown to the
 /// particle count).
 #[derive(Clone, Debug, Default)]
@@ -55,7 +90,13 @@ impl VorticityLoss {
     /// The loss at the time of `TurbulenceModel::observe`, when `fluid.velocities` is `u(n)`,
     /// `fluid.accelerations` holds the non-pressure accelerations and `ctx.dt` is this step's.
     pub fn compute(&mut self, ctx: &StepContext<'_>) -> &[Vec3] {
-        self.compute_from(
+        self.compute_in(ctx, None)
+    }
+
+    /// [`compute`](Self::compute) in `region` only (everywhere with `None`); the region
+    /// must have been built for this step's neighbour lists.
+    pub fn compute_in(&mut self, ctx: &StepContext<'_>, region: Option<&LossRegion>) -> &[Vec3] {
+        self.compute_from_in(
             ctx.fluid,
             ctx.boundary,
             ctx.neighbors,
@@ -64,6 +105,7 @@ impl VorticityLoss {
             &ctx.fluid.accelerations,
             ctx.dt,
             ctx.viscosity_m2_s,
+            region,
         )
     }
 
@@ -81,7 +123,39 @@ impl VorticityLoss {
         dt: Real,
         viscosity_m2_s: Real,
     ) -> &[Vec3] {
+        self.compute_from_in(
+            fluid,
+            boundary,
+            nb,
+            kernel,
+            velocities,
+            accelerations,
+            dt,
+            viscosity_m2_s,
+            None,
+        )
+    }
+
+    /// [`compute_from`](Self::compute_from) in `region` only (everywhere with `None`, or
+    /// when the region does not have one entry per fluid particle).
+    pub fn compute_from_in(
+        &mut self,
+        fluid: &Fluid,
+        boundary: &Boundary,
+        nb: &Neighborhood,
+        kernel: &CubicSpline,
+        velocities: &[Vec3],
+        accelerations: &[Vec3],
+        dt: Real,
+        viscosity_m2_s: Real,
+        region: Option<&LossRegion>,
+    ) -> &[Vec3] {
         let n = fluid.len();
+        let loss_mask = region.filter(|r| r.loss.len() == n).map(|r| &r.loss[..]);
+        let measured = |i: usize| loss_mask.is_none_or(|m| m[i] == 1);
+        // curl(u(n)) where the loss is, and where a neighbour's Laplacian reads it.
+        let vorticity_needed =
+            |i: usize| loss_mask.is_none_or(|m| m[i] == 1 || nb.fluid.neighbors(i).iter().any(|&j| m[j as usize] == 1));
         self.omega_n.resize(n, Vec3::zeros());
         self.stretching.resize(n, Vec3::zeros());
         self.curl_u_bar.resize(n, Vec3::zeros());
@@ -104,10 +178,42 @@ impl VorticityLoss {
             .zip(self.stretching.par_iter_mut().zip(self.curl_u_bar.par_iter_mut()))
             .enumerate()
             .for_each(|(i, (omega, (stretch, curl_bar)))| {
+                if !vorticity_needed(i) {
+                    (*omega, *stretch, *curl_bar) = (Vec3::zeros(), Vec3::zeros(), Vec3::zeros());
+                    return;
+                }
                 let (ui, ai) = (u[i], a[i]);
-                let (mut gu, mut ga) = (Mat3::zeros(), Mat3::zeros());
                 let r = nb.fluid.range(i);
-                for (&j, g) in nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]) {
+                let pairs = nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]);
+                if !measured(i) {
+                    // Only curl(u(n)), for a neighbour's Laplacian: the six off-diagonal sums
+                    // of `G_u` in the same order as below, so the same bits.
+                    let (mut zy, mut yz, mut xz, mut zx, mut yx, mut xy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+                    let mut add = |du: Vec3, g: &Vec3| {
+                        zy += du.z * g.y;
+                        yz += du.y * g.z;
+                        xz += du.x * g.z;
+                        zx += du.z * g.x;
+                        yx += du.y * g.x;
+                        xy += du.x * g.y;
+                    };
+                    for (&j, g) in pairs {
+                        let j = j as usize;
+                        add((u[j] - ui) * vol[j], g);
+                    }
+                    for k in nb.boundary.range(i) {
+                        let b = nb.boundary.indices[k] as usize;
+                        add(
+                            (walls.values[b] - ui) * walls.tangential_volume(b),
+                            &nb.boundary.gradients[k],
+                        );
+                    }
+                    (*omega, *stretch, *curl_bar) =
+                        (Vec3::new(zy - yz, xz - zx, yx - xy), Vec3::zeros(), Vec3::zeros());
+                    return;
+                }
+                let (mut gu, mut ga) = (Mat3::zeros(), Mat3::zeros());
+                for (&j, g) in pairs {
                     let j = j as usize;
                     let du = (u[j] - ui) * vol[j];
                     let da = (a[j] - ai) * vol[j];
@@ -139,6 +245,10 @@ impl VorticityLoss {
             .zip(self.loss.par_iter_mut())
             .enumerate()
             .for_each(|(i, (next, l))| {
+                if !measured(i) {
+                    (*next, *l) = (Vec3::zeros(), Vec3::zeros());
+                    return;
+                }
                 let lap = laplacian_at(i, fluid, nb, omega, h);
                 *next = omega[i] + (stretching[i] + lap * viscosity_m2_s) * dt;
                 *l = *next - curl_bar[i];
@@ -165,8 +275,16 @@ impl VorticityLoss {
     }
 
     /// Replaces the loss by `omega_next - curl(velocities)`, keeping the `omega_next` of the
-    /// last computation (the loss against a later velocity field, such as the projected one).
-    pub fn remeasure_against(&mut self, fluid: &Fluid, boundary: &Boundary, nb: &Neighborhood, velocities: &[Vec3]) {
+    /// last computation (the loss against a later velocity field, such as the projected one),
+    /// in `region` only, which must be the last computation's (everywhere with `None`).
+    pub fn remeasure_against(
+        &mut self,
+        fluid: &Fluid,
+        boundary: &Boundary,
+        nb: &Neighborhood,
+        velocities: &[Vec3],
+        region: Option<&LossRegion>,
+    ) {
         let n = fluid.len();
         if self.loss.len() != n || self.curl_u_bar.len() != n {
             return;
@@ -178,10 +296,19 @@ impl VorticityLoss {
             Some(BoundaryField::velocities(boundary)),
             &mut self.curl_u_bar,
         );
+        let mask = region.filter(|r| r.loss.len() == n).map(|r| &r.loss[..]);
         self.loss
             .par_iter_mut()
             .zip(self.omega_next.par_iter().zip(self.curl_u_bar.par_iter()))
-            .for_each(|(l, (next, c))| *l = next - c);
+            .enumerate()
+            .for_each(|(i, (l, (next, c)))| {
+                // Outside the region of the last computation there is no prediction.
+                *l = if mask.is_none_or(|m| m[i] == 1) {
+                    next - c
+                } else {
+                    Vec3::zeros()
+                }
+            });
     }
 
     /// The loss of the last computation (1/s), one value per fluid particle.
@@ -375,6 +502,65 @@ mod tests {
             nonzero > n / 2,
             "the field must exercise the sums: {nonzero} of {n} nonzero"
         );
+    }
+
+    /// Measured in a region around a few flagged particles, the loss, `omega_n` and
+    /// `omega_next` are those of the full measurement, bit for bit, where the region says
+    /// (the loss on the flagged particles and their neighbours, `omega_n` one ring further),
+    /// zero elsewhere; the projected re-measurement keeps the loss inside the region only.
+    #[test]
+    fn the_loss_around_flagged_particles_is_the_full_loss_there() {
+        let (f, mut boundary, nb, kernel) = over_a_plate(0.01);
+        for vb in boundary.velocities.iter_mut() {
+            *vb = Vec3::new(0.1, 0.0, -0.05);
+        }
+        let n = f.len();
+        let v: Vec<Vec3> = (0..n)
+            .map(|i| {
+                let t = i as Real;
+                Vec3::new((0.7 * t).sin(), (0.3 * t).cos(), (1.1 * t).sin() * 0.5)
+            })
+            .collect();
+        let a: Vec<Vec3> = v.iter().map(|u| Vec3::new(u.y, -u.x, 0.3 * u.z) * 2.0).collect();
+        let (dt, nu): (Real, Real) = (2e-3, 1e-3);
+        let mut full = VorticityLoss::new();
+        full.compute_from(&f, &boundary, &nb, &kernel, &v, &a, dt, nu);
+        let flags: Vec<Real> = (0..n).map(|i| if i % 97 == 5 { 1.0 } else { 0.0 }).collect();
+        let mut region = LossRegion::default();
+        region.around(&flags, &nb);
+        let in_loss = region.loss_count();
+        assert!(0 < in_loss && in_loss < n / 2, "{in_loss} of {n}");
+        let mut part = VorticityLoss::new();
+        part.compute_from_in(&f, &boundary, &nb, &kernel, &v, &a, dt, nu, Some(&region));
+        let near =
+            |i: usize, ring: &dyn Fn(usize) -> bool| ring(i) || nb.fluid.neighbors(i).iter().any(|&j| ring(j as usize));
+        let flagged = |i: usize| flags[i] > 0.5;
+        let in_region = |i: usize| near(i, &flagged);
+        for i in 0..n {
+            let (l, w, p) = (part.loss()[i], part.vorticity()[i], part.predicted_vorticity()[i]);
+            if in_region(i) {
+                assert_eq!(
+                    (l, w, p),
+                    (full.loss()[i], full.vorticity()[i], full.predicted_vorticity()[i]),
+                    "{i}"
+                );
+            } else {
+                assert_eq!((l, p), (Vec3::zeros(), Vec3::zeros()), "{i}");
+                if near(i, &in_region) {
+                    assert_eq!(w, full.vorticity()[i], "omega_n on the second ring at {i}");
+                } else {
+                    assert_eq!(w, Vec3::zeros(), "{i}");
+                }
+            }
+        }
+        // Against a later velocity field, in the region only.
+        let later: Vec<Vec3> = v.iter().map(|u| u * 0.9).collect();
+        full.remeasure_against(&f, &boundary, &nb, &later, None);
+        part.remeasure_against(&f, &boundary, &nb, &later, Some(&region));
+        for i in 0..n {
+            let want = if in_region(i) { full.loss()[i] } else { Vec3::zeros() };
+            assert_eq!(part.loss()[i], want, "re-measured at {i}");
+        }
     }
 
     /// Water at rest beside a wall, under a uniform acceleration along it (gravity beside a

@@ -7,8 +7,8 @@ mod common;
 use common::{Block, SETTLED, gaussian_swirl, rms};
 use sph_core::{Real, TurbulenceModel, Vec3};
 use sph_turbulence::{
-    CARRIED_VORTICITY_FIELD, CorrectionSign, FullBiotSavartModel, FullBiotSavartParams, LossReading, McvsphModel,
-    McvsphParams, VortexCorrectionParams, VortexSamplingParams, VorticityLoss, VorticityRefinementModel,
+    CARRIED_VORTICITY_FIELD, CorrectionSign, FullBiotSavartModel, FullBiotSavartParams, LossMeasurement, LossReading,
+    McvsphModel, McvsphParams, VortexCorrectionParams, VortexSamplingParams, VorticityLoss, VorticityRefinementModel,
     VorticityRefinementParams,
 };
 
@@ -282,6 +282,8 @@ fn every_model_reading_the_loss_against_the_projected_velocity_uses_omega_next_m
             Box::new(
                 McvsphModel::new(McvsphParams {
                     loss: against,
+                    // The exported field everywhere (by default only near the samples).
+                    loss_region: LossMeasurement::Everywhere,
                     ..Default::default()
                 })
                 .unwrap(),
@@ -326,6 +328,61 @@ fn every_model_reading_the_loss_against_the_projected_velocity_uses_omega_next_m
                 close(&exported, expected),
                 "{} with loss {against:?}: the exported loss is not the expected reading",
                 model.name()
+            );
+        }
+    }
+}
+
+/// MCVSPH measuring the loss only near its samples (the default) adds the same correction,
+/// bit for bit, as measuring it everywhere, for each reading; its exported loss is the full
+/// one near the samples and zero elsewhere, except for the Lagrangian reading, which is
+/// measured everywhere.
+#[test]
+fn mcvsph_measuring_the_loss_near_its_samples_adds_the_same_correction() {
+    use sph_turbulence::LossReading::{Lagrangian, Projected, WithinStep};
+    let projected: Vec<Vec3> = damped_swirl().damped.iter().map(|v| v * 0.5).collect();
+    for reading in [WithinStep, Projected, Lagrangian] {
+        let run = |region: LossMeasurement| {
+            let mut model = McvsphModel::new(McvsphParams {
+                loss: reading,
+                loss_region: region,
+                correction: VortexCorrectionParams {
+                    volume_coefficient: 1.0,
+                    ..Default::default()
+                },
+                ..Default::default()
+            })
+            .unwrap();
+            let mut d = damped_swirl();
+            let exported = exported_loss(&mut d, &mut model, &projected);
+            let samples = model.sample_indices().to_vec();
+            (exported, model.last_correction().to_vec(), samples, d)
+        };
+        let (full, correction_full, samples, d) = run(LossMeasurement::Everywhere);
+        let (near, correction_near, _, _) = run(LossMeasurement::NearSamples);
+        assert!(samples.len() > 20, "{} samples", samples.len());
+        // (The Lagrangian reading has no loss on a particle's first step, so no correction.)
+        assert!(
+            reading == Lagrangian || correction_full.iter().any(|c| c.norm() > 0.0),
+            "{reading:?}: a correction"
+        );
+        assert_eq!(correction_near, correction_full, "{reading:?}: the correction");
+        let nb = &d.block.neighbors;
+        let read =
+            |i: usize| samples.contains(&(i as u32)) || nb.fluid.neighbors(i).iter().any(|j| samples.contains(j));
+        let mut outside = 0;
+        for i in 0..full.len() {
+            if reading == Lagrangian || read(i) {
+                assert_eq!(near[i], full[i], "{reading:?}: exported loss at {i}");
+            } else {
+                assert_eq!(near[i], Vec3::zeros(), "{reading:?}: exported loss at {i}");
+                outside += usize::from(full[i] != Vec3::zeros());
+            }
+        }
+        if reading != Lagrangian {
+            assert!(
+                outside > full.len() / 4,
+                "{reading:?}: {outside} particles outside the region"
             );
         }
     }

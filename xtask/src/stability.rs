@@ -27,8 +27,8 @@ pub struct StabilityArgs {
     #[arg(long, default_value_t = 2.0)]
     duration: f64,
     /// Simulated seconds of the runs with `full_biot_savart` (at most `--duration`). Its
-    /// default summation is the local expansions from 100 particles and the tree code
-    /// from 20 000 on; with
+    /// default summation is the local expansions from 200 particles and the tree code
+    /// from 16 000 on; with
     /// `{"method": "direct"}`, quadratic in the particle count, 2 s of WCSPH on `dam-break`
     /// (about 30 000 steps per simulated second) would take about ten hours on two cores.
     #[arg(long, default_value_t = 2.0)]
