@@ -51,7 +51,9 @@
 //!   the geometry.
 
 use crate::biot_savart::{BiotSavartSummation, LANES, VortexArrays, VortexParticles};
-use crate::tree_summation::{GROUP, Lanes, TraversalBuild, near_field_group, sort_targets};
+use crate::tree_summation::{
+    GROUP, Lanes, TraversalBuild, check_count, check_opening_angle, near_field_group, sort_targets,
+};
 use rayon::prelude::*;
 use sph_core::real::PI;
 use sph_core::{Real, SimError, Vec3};
@@ -125,20 +127,8 @@ impl LocalExpansionSummation {
     /// A sum with opening angle `opening_angle` (`theta`, dimensionless, in `(0, 1]`) and at
     /// most `box_size` targets per box (in `1..=4096`).
     pub fn new(opening_angle: Real, box_size: usize) -> Result<Self, SimError> {
-        if !(opening_angle > 0.0 && opening_angle <= Self::MAX_OPENING_ANGLE) {
-            return Err(SimError::invalid(
-                "opening_angle",
-                opening_angle,
-                format!("a number in (0, {}]", Self::MAX_OPENING_ANGLE),
-            ));
-        }
-        if !(1..=Self::MAX_BOX_SIZE).contains(&box_size) {
-            return Err(SimError::invalid(
-                "box_size",
-                box_size,
-                format!("an integer in 1..={}", Self::MAX_BOX_SIZE),
-            ));
-        }
+        check_opening_angle(opening_angle, Self::MAX_OPENING_ANGLE)?;
+        check_count("box_size", box_size, Self::MAX_BOX_SIZE)?;
         Ok(Self {
             opening_angle,
             box_size,
@@ -159,11 +149,7 @@ impl LocalExpansionSummation {
 
     /// The name of the build in use: `portable`, `avx2` or `avx512`.
     pub fn build_name(&self) -> &'static str {
-        match self.build {
-            TraversalBuild::Portable => "portable",
-            TraversalBuild::Avx2(_) => "avx2",
-            TraversalBuild::Avx512(_) => "avx512",
-        }
+        self.build.name()
     }
 
     /// The opening angle `theta` (dimensionless).

@@ -333,6 +333,16 @@ mod tests {
     use super::*;
     use sph_core::operators::compute_densities;
 
+    /// `(sin(f0 i), cos(f1 i), z sin(f2 i))` at particle `i`: a field with no symmetry.
+    fn varied_field(n: usize, f: [Real; 3], z: Real) -> Vec<Vec3> {
+        (0..n)
+            .map(|i| {
+                let t = i as Real;
+                Vec3::new((f[0] * t).sin(), (f[1] * t).cos(), (f[2] * t).sin() * z)
+            })
+            .collect()
+    }
+
     fn lattice(n: usize) -> (Fluid, Neighborhood, CubicSpline) {
         let r: Real = 0.01;
         let d = 2.0 * r;
@@ -425,12 +435,7 @@ mod tests {
         for (k, vb) in boundary.velocities.iter_mut().enumerate() {
             *vb = Vec3::new(0.3, 0.0, -0.1 * (k % 5) as Real);
         }
-        let v: Vec<Vec3> = (0..f.len())
-            .map(|i| {
-                let t = i as Real;
-                Vec3::new((0.3 * t).sin(), (0.7 * t).cos(), (1.1 * t).sin() * 0.5)
-            })
-            .collect();
+        let v = varied_field(f.len(), [0.3, 0.7, 1.1], 0.5);
         let a: Vec<Vec3> = v.iter().map(|u| Vec3::new(u.y, -u.x, 2.0 * u.z)).collect();
         let dt: Real = 2e-3;
         let mut vl = VorticityLoss::new();
@@ -460,12 +465,7 @@ mod tests {
         for (k, vb) in boundary.velocities.iter_mut().enumerate() {
             *vb = Vec3::new(0.2, 0.05 * (k % 3) as Real, -0.1);
         }
-        let v: Vec<Vec3> = (0..f.len())
-            .map(|i| {
-                let t = i as Real;
-                Vec3::new((0.9 * t).sin(), (0.4 * t).cos(), (1.3 * t).sin() * 0.7)
-            })
-            .collect();
+        let v = varied_field(f.len(), [0.9, 0.4, 1.3], 0.7);
         let a: Vec<Vec3> = v.iter().map(|u| Vec3::new(-2.0 * u.z, u.x, 0.5 * u.y) * 3.0).collect();
         let (dt, nu): (Real, Real) = (2e-3, 1e-3);
         let mut vl = VorticityLoss::new();
@@ -515,12 +515,7 @@ mod tests {
             *vb = Vec3::new(0.1, 0.0, -0.05);
         }
         let n = f.len();
-        let v: Vec<Vec3> = (0..n)
-            .map(|i| {
-                let t = i as Real;
-                Vec3::new((0.7 * t).sin(), (0.3 * t).cos(), (1.1 * t).sin() * 0.5)
-            })
-            .collect();
+        let v = varied_field(n, [0.7, 0.3, 1.1], 0.5);
         let a: Vec<Vec3> = v.iter().map(|u| Vec3::new(u.y, -u.x, 0.3 * u.z) * 2.0).collect();
         let (dt, nu): (Real, Real) = (2e-3, 1e-3);
         let mut full = VorticityLoss::new();

@@ -103,6 +103,37 @@ impl TraversalBuild {
             (None, None) => Self::Portable,
         }
     }
+
+    /// `portable`, `avx2` or `avx512`.
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            Self::Portable => "portable",
+            Self::Avx2(_) => "avx2",
+            Self::Avx512(_) => "avx512",
+        }
+    }
+}
+
+/// `opening_angle` if it is in `(0, max]`, else an error naming the field.
+pub(crate) fn check_opening_angle(opening_angle: Real, max: Real) -> Result<(), SimError> {
+    if opening_angle > 0.0 && opening_angle <= max {
+        Ok(())
+    } else {
+        Err(SimError::invalid(
+            "opening_angle",
+            opening_angle,
+            format!("a number in (0, {max}]"),
+        ))
+    }
+}
+
+/// `value` if it is in `1..=max`, else an error naming `field`.
+pub(crate) fn check_count(field: &str, value: usize, max: usize) -> Result<(), SimError> {
+    if (1..=max).contains(&value) {
+        Ok(())
+    } else {
+        Err(SimError::invalid(field, value, format!("an integer in 1..={max}")))
+    }
 }
 
 impl BarnesHutSummation {
@@ -118,20 +149,8 @@ impl BarnesHutSummation {
     /// A tree code with opening angle `opening_angle` (`theta`, dimensionless, in `(0, 1]`)
     /// and at most `leaf_size` vortices per leaf (in `1..=4096`).
     pub fn new(opening_angle: Real, leaf_size: usize) -> Result<Self, SimError> {
-        if !(opening_angle > 0.0 && opening_angle <= Self::MAX_OPENING_ANGLE) {
-            return Err(SimError::invalid(
-                "opening_angle",
-                opening_angle,
-                format!("a number in (0, {}]", Self::MAX_OPENING_ANGLE),
-            ));
-        }
-        if !(1..=Self::MAX_LEAF_SIZE).contains(&leaf_size) {
-            return Err(SimError::invalid(
-                "leaf_size",
-                leaf_size,
-                format!("an integer in 1..={}", Self::MAX_LEAF_SIZE),
-            ));
-        }
+        check_opening_angle(opening_angle, Self::MAX_OPENING_ANGLE)?;
+        check_count("leaf_size", leaf_size, Self::MAX_LEAF_SIZE)?;
         Ok(Self {
             opening_angle,
             leaf_size,
@@ -168,11 +187,7 @@ impl BarnesHutSummation {
 
     /// The name of the build of the group traversal in use: `portable`, `avx2` or `avx512`.
     pub fn build_name(&self) -> &'static str {
-        match self.build {
-            TraversalBuild::Portable => "portable",
-            TraversalBuild::Avx2(_) => "avx2",
-            TraversalBuild::Avx512(_) => "avx512",
-        }
+        self.build.name()
     }
 
     /// The opening angle `theta` (dimensionless).
