@@ -6,7 +6,8 @@
 //! The Barnes-Hut tree groups the *vortices*; with a few hundred of them it opens almost
 //! every node. Here the *targets* are grouped: they are sorted along a Morton curve and cut
 //! into the leaves of the octree of their Morton cells (a cell with more than `box_size`
-//! targets is split into its eight children), and at each leaf ("box") every vortex far
+//! targets is split into its eight children, and consecutive small children are merged up to
+//! `box_size`), and at each leaf ("box") every vortex far
 //! enough from it contributes the second-order Taylor expansion of its field about the box's
 //! centre, once, instead of one exact interaction per target: the sink side of a fast
 //! multipole method (the "local expansion" at the sink cell; Dehnen 2014, Comput. Astrophys.
@@ -39,7 +40,7 @@
 //!   and the measurement there): `theta = 0.6`, at most 128 targets per box. On random
 //!   zero-mean strengths (the hardest sets) the relative RMS error is about 4e-3 from 50 to
 //!   40 000 vortices; 593 vortices at 59 319 targets (a jittered lattice, MCVSPH's 1 % of the
-//!   benchmark) take 0.55 of the direct sum's time, 2 373 vortices 0.30 (one run; the table
+//!   benchmark) take 0.52 of the direct sum's time, 2 373 vortices 0.32 (one run; the tables
 //!   in `docs/methods.md` section 10.4).
 //! - **Determinism**: the boxes follow from the target set alone, each box sums in a fixed
 //!   order, and work items of up to [`BOXES_PER_TASK`] boxes' worth of targets run in
@@ -273,10 +274,13 @@ fn evaluate_task(task: &BoxTask<'_>, order: &[u64], out: &mut [Vec3], scratch: &
     scratch.leaves = leaves;
 }
 
-/// The leaves of the octree of the Morton cells over `order` (sorted keys `key << 32 |
-/// index`, all in one cell of `3 x 10 - shift` leading key bits), as ranges offset by
-/// `base`, in order: a cell with at most `max` targets (or a finest cell) is a leaf, a fuller
-/// one is split into its eight children.
+/// The boxes over `order` (sorted keys `key << 32 | index`, all in one Morton cell of
+/// `30 - shift` leading key bits), as ranges offset by `base`, in order: a cell with at most
+/// `max` targets (or a finest cell) is a box; a fuller one is split into its eight children,
+/// and consecutive children of at most `max` targets together are merged into one box. The
+/// merge keeps the boxes' occupancy between about `max / 2` and `max` whatever the resolution
+/// (octree cells alone hold between `max / 8` and `max`, which at a million targets was a
+/// quarter of `max`, and four times the expansions); a merged box lies in its parent cell.
 fn octree_leaves(order: &[u64], base: usize, shift: u32, max: usize, out: &mut Vec<(u32, u32)>) {
     if order.len() <= max || shift == 0 {
         out.push((base as u32, (base + order.len()) as u32));
@@ -284,12 +288,30 @@ fn octree_leaves(order: &[u64], base: usize, shift: u32, max: usize, out: &mut V
     }
     let child = shift - 3;
     let cell = |k: u64| (k >> 32) >> child;
+    let mut pending: Option<(usize, usize)> = None;
     let mut lo = 0;
     while lo < order.len() {
         let c = cell(order[lo]);
         let hi = lo + order[lo..].partition_point(|&k| cell(k) == c);
-        octree_leaves(&order[lo..hi], base + lo, child, max, out);
+        if hi - lo <= max {
+            pending = match pending {
+                Some((start, _)) if hi - start <= max => Some((start, hi)),
+                Some((start, end)) => {
+                    out.push(((base + start) as u32, (base + end) as u32));
+                    Some((lo, hi))
+                }
+                None => Some((lo, hi)),
+            };
+        } else {
+            if let Some((start, end)) = pending.take() {
+                out.push(((base + start) as u32, (base + end) as u32));
+            }
+            octree_leaves(&order[lo..hi], base + lo, child, max, out);
+        }
         lo = hi;
+    }
+    if let Some((start, end)) = pending {
+        out.push(((base + start) as u32, (base + end) as u32));
     }
 }
 
@@ -561,11 +583,12 @@ mod tests {
         }
     }
 
-    /// The leaves of the targets' Morton octree: consecutive, covering, at most `max` targets
-    /// unless a finest cell holds more, and each a Morton cell (its keys share the prefix of
-    /// its level), so that a box is compact.
+    /// The boxes over the targets' Morton octree: consecutive, covering, at most `max` targets
+    /// unless a finest cell holds more, each inside one Morton cell (its keys share the prefix
+    /// of a level, so that a box is compact), and merged so that two neighbouring boxes of
+    /// one parent could not have been one.
     #[test]
-    fn octree_leaves_cover_the_targets_in_cells_of_at_most_max() {
+    fn octree_boxes_cover_the_targets_compactly_with_at_most_max() {
         let mut targets = Vec::new();
         for i in 0..20 {
             for j in 0..20 {
@@ -578,31 +601,40 @@ mod tests {
         targets.extend(std::iter::repeat_n(Vec3::new(3.0, 3.0, 3.0), 10));
         let (mut order, mut scratch) = (Vec::new(), Vec::new());
         sort_targets(&targets, &mut order, &mut scratch);
+        let max = 8;
         let mut leaves = Vec::new();
-        octree_leaves(&order, 0, 30, 8, &mut leaves);
+        octree_leaves(&order, 0, 30, max, &mut leaves);
         let mut next = 0;
+        let mut sizes = Vec::new();
         for &(lo, hi) in &leaves {
             let (lo, hi) = (lo as usize, hi as usize);
             assert_eq!(lo, next, "consecutive");
             assert!(hi > lo, "not empty");
             next = hi;
+            sizes.push(hi - lo);
             let keys: Vec<u64> = order[lo..hi].iter().map(|k| k >> 32).collect();
-            if hi - lo > 8 {
+            if hi - lo > max {
                 assert!(
                     keys.iter().all(|&k| k == keys[0]),
                     "only a finest cell holds more than max"
                 );
             }
-            // The common prefix is a whole number of levels: the leaf is one Morton cell.
+            // Compact: the smallest Morton cell holding the box holds at most 8 max targets
+            // (a merged box lies in the parent of cells of at most max each).
             let differing = keys.iter().fold(0, |acc, &k| acc | (k ^ keys[0]));
             let level_bits = (64 - differing.leading_zeros()).div_ceil(3) * 3;
-            let cell = |k: u64| k >> level_bits;
-            assert!(keys.iter().all(|&k| cell(k) == cell(keys[0])));
-            if lo > 0 {
-                assert_ne!(cell(order[lo - 1] >> 32), cell(keys[0]), "the cell starts at the leaf");
-            }
+            let in_cell = order
+                .iter()
+                .filter(|&&k| (k >> 32) >> level_bits == keys[0] >> level_bits)
+                .count();
+            assert!(
+                in_cell <= 8 * max || differing == 0,
+                "box {lo}..{hi} spans a cell of {in_cell}"
+            );
         }
         assert_eq!(next, targets.len(), "covering");
+        let mean = targets.len() as f64 / leaves.len() as f64;
+        assert!(mean > max as f64 / 2.0, "mean occupancy {mean} of at most {max}");
     }
 
     /// Without a core, a vortex exactly at a box's centre (a lattice box of 5^3 targets, one

@@ -55,14 +55,14 @@ pub struct SummationParams {
     /// The most targets in a box of the local expansions (1 to 4096). Default 128.
     pub box_size: usize,
     /// With `auto`: the fewest vortex particles summed by the local expansions (at least 1).
-    /// Default 200: at 59 319 targets, 150 vortices took 1.55 ms direct and 1.77 ms by the
-    /// local expansions, 593 vortices 5.4 and 2.9 ms (one run on 2 cores, `docs/methods.md`
-    /// section 10.4; another run put the crossover near 100).
+    /// Default 200: at 59 319 targets, 150 vortices took 1.77 ms direct and 1.94 ms by the
+    /// local expansions, 593 vortices 6.4 and 3.3 ms (one run on 2 cores, `docs/methods.md`
+    /// section 10.4; runs put the crossover between 100 and 200).
     pub local_from_vortices: usize,
     /// With `auto`: the fewest vortex particles summed by the tree (at least
-    /// `local_from_vortices`). Default 16 000: at 59 319 targets, 12 000 vortices took 30 ms
-    /// by the local expansions and 34 ms by the tree, 24 000 vortices 59 and 51 ms (one run on
-    /// 2 cores; another run put the crossover near 22 000).
+    /// `local_from_vortices`). Default 16 000: at 59 319 targets, 12 000 vortices took 31 ms
+    /// by the local expansions and 35 ms by the tree, 24 000 vortices 60 and 56 ms (one run on
+    /// 2 cores; runs put the crossover between 14 000 and 22 000).
     pub tree_from_vortices: usize,
 }
 

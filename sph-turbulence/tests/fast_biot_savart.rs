@@ -516,6 +516,48 @@ fn measure_local_expansions() {
     }
 }
 
+/// Not a check: the local expansions against the tree at MCVSPH's 1 % on jittered lattices
+/// of 59 319, 300 763 and 1 000 000 targets (`docs/methods.md` section 10.4), where the
+/// boxes' occupancy matters.
+#[test]
+#[ignore = "a measurement, not a check: prints the local expansions' and the tree's times at 1 % up to a million targets (run with -- --ignored --nocapture --test-threads=1)"]
+fn measure_local_against_the_tree_at_scale() {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(1);
+    let d: Real = 0.02;
+    for side in [39usize, 67, 100] {
+        let mut targets = Vec::new();
+        for i in 0..side {
+            for j in 0..side {
+                for k in 0..side {
+                    let jitter = Vec3::new(rng.random(), rng.random(), rng.random()) * (0.1 * d);
+                    targets.push(Vec3::new(i as Real, j as Real, k as Real) * d + jitter);
+                }
+            }
+        }
+        let n = targets.len();
+        let mut v = VortexParticles::new();
+        for _ in 0..n / 100 {
+            let s = Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
+            v.push(targets[rng.random_range(0..n)], s * 1e-6);
+        }
+        for mut s in approximations() {
+            run(s.as_mut(), &v, &targets, 2.0 * d);
+            let t0 = std::time::Instant::now();
+            for _ in 0..3 {
+                run(s.as_mut(), &v, &targets, 2.0 * d);
+            }
+            let t = t0.elapsed().as_secs_f64() / 3.0;
+            println!(
+                "{n} targets x {} vortices: {} {:.1} ms ({:.0} ns per target)",
+                v.len(),
+                s.name(),
+                t * 1e3,
+                t * 1e9 / n as f64
+            );
+        }
+    }
+}
+
 /// Not a check: time and error at the benchmark's sizes (vortices a random subset of the
 /// targets, as in MCVSPH and the full Biot-Savart baseline).
 #[test]
