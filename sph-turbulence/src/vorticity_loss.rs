@@ -39,8 +39,9 @@ pub const VORTICITY_LOSS_FIELD: &str = "vorticity_loss";
 /// Eq. (18) reads it there). Elsewhere the loss, `omega_n` and `omega_next` are zero.
 ///
 /// At MCVSPH's 1 % of samples the loss is read at about a quarter of the particles and
-/// `curl(u(n))` needed at nine in ten (`docs/methods.md` section 10.1); the values at the
-/// particles measured are those of the full measurement, bit for bit.
+/// `curl(u(n))` needed at nine in ten (an estimate from the sample density, `docs/methods.md`
+/// section 10.1); the values at the particles measured are those of the full measurement,
+/// bit for bit.
 #[derive(Clone, Debug, Default)]
 pub struct LossRegion {
     /// 1 where the loss is measured.
