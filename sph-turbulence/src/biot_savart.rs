@@ -342,9 +342,9 @@ fn sum_at(v: VortexArrays<'_>, tx: Real, ty: Real, tz: Real, eps2: Real) -> Vec3
     Vec3::new(horizontal_sum(&ax), horizontal_sum(&ay), horizontal_sum(&az))
 }
 
-/// A fixed-order pairwise sum of the lanes.
+/// A fixed-order pairwise sum of the lanes (also the local expansions' coefficient sums).
 #[inline(always)]
-fn horizontal_sum(a: &[Real; LANES]) -> Real {
+pub(crate) fn horizontal_sum(a: &[Real; LANES]) -> Real {
     ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7]))
 }
 

@@ -51,7 +51,7 @@
 //!   each call, so that a later call of the same or smaller sizes allocates nothing, whatever
 //!   the geometry.
 
-use crate::biot_savart::{BiotSavartSummation, LANES, VortexArrays, VortexParticles};
+use crate::biot_savart::{BiotSavartSummation, LANES, VortexArrays, VortexParticles, horizontal_sum};
 use crate::tree_summation::{
     GROUP, Lanes, TraversalBuild, check_count, check_opening_angle, near_field_group, sort_targets,
 };
@@ -472,12 +472,6 @@ fn far_coefficients(
         }
     }
     acc.map(|a| horizontal_sum(&a))
-}
-
-/// A fixed-order pairwise sum of the lanes.
-#[inline(always)]
-fn horizontal_sum(a: &[Real; LANES]) -> Real {
-    ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7]))
 }
 
 /// Adds the far field `U + A x d - B d - (C d) x d - (1/2) |d|^2 W + (1/2) E[d, d]` (without
