@@ -19,6 +19,10 @@ use rayon::prelude::*;
 /// Particles per work chunk of the build.
 const CHUNK: usize = 256;
 
+/// Chunks per parallel job of the build's pass 1: the jobs' chunks share one candidate
+/// buffer (about 20 kB), so that it costs about 10 bytes per particle instead of 80.
+const CHUNKS_PER_JOB: usize = 8;
+
 /// CSR neighbour lists with cached kernel values and gradients.
 ///
 /// For particle `i`, the pairs are `offsets[i]..offsets[i + 1]`; pair `k` has neighbour
@@ -74,10 +78,16 @@ impl PairList {
     }
 }
 
+/// The lists that pass 1 of the build found for one chunk, which pass 2 copies into place.
 #[derive(Clone, Debug, Default)]
 struct ChunkScratch {
     found: Vec<u32>,
     counts: Vec<u32>,
+}
+
+/// The candidate buffers of one job of pass 1 (reused from chunk to chunk).
+#[derive(Clone, Debug, Default)]
+struct SearchScratch {
     candidates: CandidateBlock,
     selected: Vec<u32>,
 }
@@ -94,6 +104,7 @@ pub struct Neighborhood {
     boundary_grid_points: usize,
     boundary_grid_valid: bool,
     scratch: Vec<ChunkScratch>,
+    search: Vec<SearchScratch>,
     sources: ListSources,
 }
 
@@ -133,6 +144,10 @@ impl Neighborhood {
         if self.scratch.len() < chunks {
             self.scratch.resize_with(chunks, ChunkScratch::default);
         }
+        let jobs = chunks.div_ceil(CHUNKS_PER_JOB);
+        if self.search.len() < jobs {
+            self.search.resize_with(jobs, SearchScratch::default);
+        }
         let order = self.fluid_grid.sorted();
         build_pairs(
             &mut self.fluid,
@@ -143,6 +158,7 @@ impl Neighborhood {
             true,
             kernel,
             &mut self.scratch[..chunks],
+            &mut self.search[..jobs],
             &mut self.sources,
         );
         build_pairs(
@@ -154,6 +170,7 @@ impl Neighborhood {
             false,
             kernel,
             &mut self.scratch[..chunks],
+            &mut self.search[..jobs],
             &mut self.sources,
         );
     }
@@ -186,6 +203,7 @@ fn build_pairs(
     exclude_self: bool,
     kernel: &CubicSpline,
     scratch: &mut [ChunkScratch],
+    search: &mut [SearchScratch],
     sources: &mut ListSources,
 ) {
     let n = query.len();
@@ -195,38 +213,44 @@ fn build_pairs(
 
     // Pass 1: candidate gather (once per cell) and distance test, into per-chunk buffers.
     let avx2 = Avx2::detect();
-    scratch.par_iter_mut().enumerate().for_each(|(c, s)| {
-        let lo = c * CHUNK;
-        let hi = (lo + CHUNK).min(n);
-        s.found.clear();
-        s.counts.clear();
-        // Capacity up front, so that the buffers do not grow once the step is warm.
-        if s.found.capacity() < 48 * CHUNK {
-            s.found.reserve(48 * CHUNK);
-        }
-        s.candidates.reserve(1024);
-        if s.selected.len() < 1024 {
-            s.selected.resize(1024, 0);
-        }
-        let mut last_cell = [i64::MIN; 3];
-        for &i in &order[lo..hi] {
-            let xi = query[i as usize];
-            let cell = grid.raw_coords(&xi);
-            if cell != last_cell {
-                last_cell = cell;
-                s.candidates.clear();
-                grid.for_each_candidate_row(cell, |row| s.candidates.extend_from_row(row, points));
-                s.candidates.seal();
-                if s.selected.len() < s.candidates.padded_len() {
-                    s.selected.resize(s.candidates.padded_len(), 0);
+    scratch
+        .par_chunks_mut(CHUNKS_PER_JOB)
+        .zip(search.par_iter_mut())
+        .enumerate()
+        .for_each(|(job, (chunks, q))| {
+            q.candidates.reserve(1024);
+            if q.selected.len() < 1024 {
+                q.selected.resize(1024, 0);
+            }
+            for (k, s) in chunks.iter_mut().enumerate() {
+                let lo = (job * CHUNKS_PER_JOB + k) * CHUNK;
+                let hi = (lo + CHUNK).min(n);
+                s.found.clear();
+                s.counts.clear();
+                // Capacity up front, so that the buffers do not grow once the step is warm.
+                if s.found.capacity() < 48 * CHUNK {
+                    s.found.reserve(48 * CHUNK);
+                }
+                let mut last_cell = [i64::MIN; 3];
+                for &i in &order[lo..hi] {
+                    let xi = query[i as usize];
+                    let cell = grid.raw_coords(&xi);
+                    if cell != last_cell {
+                        last_cell = cell;
+                        q.candidates.clear();
+                        grid.for_each_candidate_row(cell, |row| q.candidates.extend_from_row(row, points));
+                        q.candidates.seal();
+                        if q.selected.len() < q.candidates.padded_len() {
+                            q.selected.resize(q.candidates.padded_len(), 0);
+                        }
+                    }
+                    let own = if exclude_self { i } else { u32::MAX };
+                    let count = select_within(&xi, &q.candidates, h2, own, &mut q.selected, avx2);
+                    s.found.extend_from_slice(&q.selected[..count]);
+                    s.counts.push(count as u32);
                 }
             }
-            let own = if exclude_self { i } else { u32::MAX };
-            let count = select_within(&xi, &s.candidates, h2, own, &mut s.selected, avx2);
-            s.found.extend_from_slice(&s.selected[..count]);
-            s.counts.push(count as u32);
-        }
-    });
+        });
 
     // Where each particle's list is, then the offsets: sequential (cheap next to the passes).
     sources.chunk.resize(n, 0);

@@ -66,6 +66,13 @@ pub const DEFAULT_BOX_SIZE: usize = 128;
 /// item's end becomes two).
 const BOXES_PER_TASK: usize = 8;
 
+/// The most scratch buffers of a call: the work items are dealt to at most this many
+/// parallel jobs, each of consecutive items with one scratch, so that the scratch (whose
+/// squared distances hold one entry per vortex) does not grow as items times vortices, about
+/// `N_f^2 / 25 000` bytes at 1 % of samples with one scratch per item (40 bytes per fluid
+/// particle at a million).
+const MAX_SCRATCH: usize = 64;
+
 /// The smallest distance of a far vortex from a box centre (m): closer vortices are summed
 /// exactly. Below it `q^(-7/2)` of the expansion overflows f32 without a core (at `q` near
 /// `1e-11 m^2`); only a box of coincident or nearly coincident targets meets it.
@@ -88,8 +95,10 @@ pub struct LocalExpansionSummation {
     sort_scratch: Vec<u64>,
     /// The velocities in the order of `target_order`.
     sorted_out: Vec<Vec3>,
-    /// One scratch per parallel work item.
+    /// One scratch per parallel job.
     scratch: Vec<BoxScratch>,
+    /// The most parallel jobs, [`MAX_SCRATCH`] (fewer in tests).
+    max_jobs: usize,
     build: TraversalBuild,
 }
 
@@ -105,7 +114,8 @@ struct BoxScratch {
 
 impl BoxScratch {
     /// Room for every vortex (`padded` entries) near and for the leaves and groups of
-    /// `targets` targets, so that no box of a call of these sizes allocates.
+    /// `targets` targets (a box of one finest Morton cell may hold more than `box_size`), so
+    /// that no box of a call of these sizes allocates.
     fn reserve(&mut self, padded: usize, targets: usize) {
         for a in &mut self.near {
             a.reserve(padded.saturating_sub(a.len()));
@@ -137,6 +147,7 @@ impl LocalExpansionSummation {
             sort_scratch: Vec::new(),
             sorted_out: Vec::new(),
             scratch: Vec::new(),
+            max_jobs: MAX_SCRATCH,
             build: TraversalBuild::detect(),
         })
     }
@@ -189,10 +200,13 @@ impl BiotSavartSummation for LocalExpansionSummation {
         self.sorted_out.resize(n, Vec3::zeros());
         let task = self.box_size * BOXES_PER_TASK;
         let tasks = n.div_ceil(task);
-        if self.scratch.len() < tasks {
-            self.scratch.resize_with(tasks, BoxScratch::default);
+        let jobs = tasks.min(self.max_jobs);
+        let job = tasks.div_ceil(jobs) * task;
+        let jobs = n.div_ceil(job);
+        if self.scratch.len() < jobs {
+            self.scratch.resize_with(jobs, BoxScratch::default);
         }
-        for scratch in &mut self.scratch[..tasks] {
+        for scratch in &mut self.scratch[..jobs] {
             scratch.reserve(vortices.arrays().x.len(), task);
         }
         let v = vortices.arrays();
@@ -200,11 +214,11 @@ impl BiotSavartSummation for LocalExpansionSummation {
         let eps2 = core_radius_m * core_radius_m;
         let (theta, box_size, build) = (self.opening_angle, self.box_size, self.build);
         self.sorted_out
-            .par_chunks_mut(task)
-            .zip(self.target_order.par_chunks(task))
-            .zip(self.scratch[..tasks].par_iter_mut())
+            .par_chunks_mut(job)
+            .zip(self.target_order.par_chunks(job))
+            .zip(self.scratch[..jobs].par_iter_mut())
             .for_each(|((out, order), scratch)| {
-                let task = BoxTask {
+                let shared = BoxTask {
                     v,
                     count,
                     targets,
@@ -212,15 +226,20 @@ impl BiotSavartSummation for LocalExpansionSummation {
                     theta,
                     box_size,
                 };
-                match build {
-                    #[cfg(target_arch = "x86_64")]
-                    // SAFETY: an `Avx512` exists only when the CPU reports AVX-512 F and VL
-                    // and AVX2 (`Avx512::detect`).
-                    TraversalBuild::Avx512(_proof) => unsafe { evaluate_task_avx512(&task, order, out, scratch) },
-                    #[cfg(target_arch = "x86_64")]
-                    // SAFETY: an `Avx2` exists only when the CPU reports AVX2 (`Avx2::detect`).
-                    TraversalBuild::Avx2(_proof) => unsafe { evaluate_task_avx2(&task, order, out, scratch) },
-                    _ => evaluate_task(&task, order, out, scratch),
+                // The job's work items one after the other: the same items, so the same boxes
+                // and bits, as one job per item.
+                for (out, order) in out.chunks_mut(task).zip(order.chunks(task)) {
+                    match build {
+                        #[cfg(target_arch = "x86_64")]
+                        // SAFETY: an `Avx512` exists only when the CPU reports AVX-512 F and
+                        // VL and AVX2 (`Avx512::detect`).
+                        TraversalBuild::Avx512(_proof) => unsafe { evaluate_task_avx512(&shared, order, out, scratch) },
+                        #[cfg(target_arch = "x86_64")]
+                        // SAFETY: an `Avx2` exists only when the CPU reports AVX2
+                        // (`Avx2::detect`).
+                        TraversalBuild::Avx2(_proof) => unsafe { evaluate_task_avx2(&shared, order, out, scratch) },
+                        _ => evaluate_task(&shared, order, out, scratch),
+                    }
                 }
             });
         for (&key, u) in self.target_order.iter().zip(&self.sorted_out) {
@@ -581,6 +600,37 @@ mod tests {
     /// unless a finest cell holds more, each inside one Morton cell (its keys share the prefix
     /// of a level, so that a box is compact), and merged so that two neighbouring boxes of
     /// one parent could not have been one.
+    /// Work items dealt to fewer jobs (consecutive items sharing one scratch) give the same
+    /// bits as one job per item.
+    #[test]
+    fn fewer_jobs_than_work_items_give_the_same_bits() {
+        let mut rng = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 40) as Real / (1u64 << 24) as Real
+        };
+        let targets: Vec<Vec3> = (0..3000).map(|_| Vec3::new(next(), next(), next())).collect();
+        let mut v = VortexParticles::new();
+        for t in targets.iter().step_by(7) {
+            v.push(*t, Vec3::new(next() - 0.5, next() - 0.5, next() - 0.5));
+        }
+        let run = |max_jobs: usize| {
+            // Boxes of 16, items of 128 targets: 24 items.
+            let mut sum = LocalExpansionSummation::new(0.6, 16).unwrap();
+            sum.max_jobs = max_jobs;
+            let mut out = vec![Vec3::zeros(); targets.len()];
+            sum.velocities(&v, &targets, 0.01, &mut out);
+            out
+        };
+        let one_per_item = run(MAX_SCRATCH);
+        assert!(one_per_item.iter().all(|u| u.norm() > 0.0));
+        for jobs in [1, 5] {
+            assert_eq!(run(jobs), one_per_item, "{jobs} jobs");
+        }
+    }
+
     #[test]
     fn octree_boxes_cover_the_targets_compactly_with_at_most_max() {
         let mut targets = Vec::new();

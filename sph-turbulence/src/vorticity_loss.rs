@@ -74,11 +74,12 @@ impl LossRegion {
 #[derive(Clone, Debug, Default)]
 pub struct VorticityLoss {
     omega_n: Vec<Vec3>,
-    /// `(grad u_bar) omega_n`, the stretching term (1/s^2), formed in pass 1 where both are
-    /// known (a vector per particle instead of the 3 x 3 gradient).
-    stretching: Vec<Vec3>,
-    curl_u_bar: Vec<Vec3>,
+    /// `omega_next`; between the two passes it holds `(grad u_bar) omega_n`, the stretching
+    /// term (1/s^2), formed in pass 1 where both are known (a vector per particle instead of
+    /// the 3 x 3 gradient), which pass 2 reads at the same particle before overwriting it.
     omega_next: Vec<Vec3>,
+    /// The loss; between the two passes it holds `curl(u_bar)`, which pass 2 reads at the
+    /// same particle before overwriting it (three buffers per particle instead of five).
     loss: Vec<Vec3>,
 }
 
@@ -158,8 +159,6 @@ impl VorticityLoss {
         let vorticity_needed =
             |i: usize| loss_mask.is_none_or(|m| m[i] == 1 || nb.fluid.neighbors(i).iter().any(|&j| m[j as usize] == 1));
         self.omega_n.resize(n, Vec3::zeros());
-        self.stretching.resize(n, Vec3::zeros());
-        self.curl_u_bar.resize(n, Vec3::zeros());
         self.omega_next.resize(n, Vec3::zeros());
         self.loss.resize(n, Vec3::zeros());
         let (u, a) = (velocities, accelerations);
@@ -176,7 +175,8 @@ impl VorticityLoss {
         let vol = &fluid.volumes;
         self.omega_n
             .par_iter_mut()
-            .zip(self.stretching.par_iter_mut().zip(self.curl_u_bar.par_iter_mut()))
+            // Pass 1 leaves the stretching term in `omega_next` and curl(u_bar) in `loss`.
+            .zip(self.omega_next.par_iter_mut().zip(self.loss.par_iter_mut()))
             .enumerate()
             .for_each(|(i, (omega, (stretch, curl_bar)))| {
                 if !vorticity_needed(i) {
@@ -239,7 +239,7 @@ impl VorticityLoss {
         // Pass 2: lap(omega_n) (sph-core's `laplacian_at`), and with it, per particle,
         // omega_next = omega_n + dt ((grad u_bar) omega_n + nu lap omega_n) and the loss
         // omega_next - curl(u_bar).
-        let (omega, stretching, curl_bar) = (&self.omega_n, &self.stretching, &self.curl_u_bar);
+        let omega = &self.omega_n;
         let h = kernel.support_radius();
         self.omega_next
             .par_iter_mut()
@@ -251,8 +251,10 @@ impl VorticityLoss {
                     return;
                 }
                 let lap = laplacian_at(i, fluid, nb, omega, h);
-                *next = omega[i] + (stretching[i] + lap * viscosity_m2_s) * dt;
-                *l = *next - curl_bar[i];
+                // `next` holds the stretching term and `l` curl(u_bar) until overwritten.
+                let (stretching, curl_bar) = (*next, *l);
+                *next = omega[i] + (stretching + lap * viscosity_m2_s) * dt;
+                *l = *next - curl_bar;
             });
         &self.loss
     }
@@ -287,25 +289,26 @@ impl VorticityLoss {
         region: Option<&LossRegion>,
     ) {
         let n = fluid.len();
-        if self.loss.len() != n || self.curl_u_bar.len() != n {
+        if self.loss.len() != n || self.omega_next.len() != n {
             return;
         }
+        // curl(velocities) into the loss buffer, then the loss in place.
         curl(
             fluid,
             nb,
             velocities,
             Some(BoundaryField::velocities(boundary)),
-            &mut self.curl_u_bar,
+            &mut self.loss,
         );
         let mask = region.filter(|r| r.loss.len() == n).map(|r| &r.loss[..]);
         self.loss
             .par_iter_mut()
-            .zip(self.omega_next.par_iter().zip(self.curl_u_bar.par_iter()))
+            .zip(self.omega_next.par_iter())
             .enumerate()
-            .for_each(|(i, (l, (next, c)))| {
+            .for_each(|(i, (l, next))| {
                 // Outside the region of the last computation there is no prediction.
                 *l = if mask.is_none_or(|m| m[i] == 1) {
-                    next - c
+                    next - *l
                 } else {
                     Vec3::zeros()
                 }
@@ -448,10 +451,11 @@ mod tests {
         assert!(scale > 0.0);
         for i in 0..f.len() {
             let expected = curl_v[i] + curl_a[i] * dt;
+            // The loss is omega_next - curl(u_bar).
+            let curl_u_bar = vl.omega_next[i] - vl.loss[i];
             assert!(
-                (vl.curl_u_bar[i] - expected).norm() <= 1e-5 * scale,
-                "particle {i}: {:?} vs {expected:?}",
-                vl.curl_u_bar[i]
+                (curl_u_bar - expected).norm() <= 1e-5 * scale,
+                "particle {i}: {curl_u_bar:?} vs {expected:?}"
             );
         }
     }
