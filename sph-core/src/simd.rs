@@ -14,14 +14,15 @@
 //! before the process starts makes [`Avx2::detect`] answer `None`, so the whole workspace
 //! runs its portable code; CI runs the test suite once that way.
 //!
-//! [`Avx512`] proves AVX-512 F and VL as well (and AVX2). A loop compiled with them has 32
-//! vector registers instead of 16 and the same 8-lane arithmetic: the same source again, still
+//! [`Avx512`] proves AVX-512 F and VL as well (and FMA and AVX2). A loop compiled with them
+//! has 32 vector registers instead of 16 and the same 8-lane arithmetic: the same source again,
 //! without fused multiply-adds, so the same bits as its AVX2 and portable twins. Only the loops
-//! measured to gain from it have such a build (the tree code's group traversal). The one
-//! exception to "the same bits" is sph-turbulence's direct Biot-Savart sum, whose AVX-512
-//! build is its own 16-lane kernel with a reciprocal square root estimate and fused
-//! multiply-adds: the same result for any thread count on one machine, a few units in the last
-//! place away from the portable build (documented and tested there).
+//! measured to gain from it have such a build (the group traversals of sph-turbulence's tree
+//! code and local expansions). Two exceptions to "the same bits", both in sph-turbulence: the
+//! direct Biot-Savart sum's AVX-512 build is its own 16-lane kernel with a reciprocal square
+//! root estimate and fused multiply-adds, and the tree code's AVX-512 build fuses its far
+//! field's multiply-adds. Each gives the same result for any thread count on one machine, a
+//! few units in the last place away from the portable build (documented and tested there).
 
 use std::sync::OnceLock;
 
@@ -46,8 +47,8 @@ impl Avx2 {
     }
 }
 
-/// Proof that the CPU running this process supports AVX-512 F and VL and AVX2 (and that SIMD
-/// was not switched off through [`DISABLE_SIMD_ENV`]). Zero-sized; created only by
+/// Proof that the CPU running this process supports AVX-512 F and VL, FMA and AVX2 (and that
+/// SIMD was not switched off through [`DISABLE_SIMD_ENV`]). Zero-sized; created only by
 /// [`Avx512::detect`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Avx512 {
@@ -55,8 +56,8 @@ pub struct Avx512 {
 }
 
 impl Avx512 {
-    /// `Some` when this CPU supports AVX-512 F and VL and AVX2 and [`DISABLE_SIMD_ENV`] is
-    /// not set; taken once per process, like [`Avx2::detect`].
+    /// `Some` when this CPU supports AVX-512 F and VL, FMA and AVX2 and [`DISABLE_SIMD_ENV`]
+    /// is not set; taken once per process, like [`Avx2::detect`].
     pub fn detect() -> Option<Self> {
         static DETECTED: OnceLock<bool> = OnceLock::new();
         let available = *DETECTED.get_or_init(|| cpu_has_avx512() && Avx2::detect().is_some());
@@ -69,11 +70,14 @@ impl Avx512 {
     }
 }
 
-/// Whether the CPU reports AVX-512 F and VL.
+/// Whether the CPU reports AVX-512 F and VL, and FMA (which every AVX-512 CPU has; checked
+/// because the builds that [`Avx512`] unlocks may fuse multiply-adds).
 fn cpu_has_avx512() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512vl")
+        std::is_x86_feature_detected!("avx512f")
+            && std::is_x86_feature_detected!("avx512vl")
+            && std::is_x86_feature_detected!("fma")
     }
     #[cfg(not(target_arch = "x86_64"))]
     {

@@ -389,12 +389,12 @@ impl VortexVolume {
 /// no kernel values).
 #[inline]
 pub fn smoothed_loss_at(k: usize, fluid: &Fluid, nb: &Neighborhood, kernel: &CubicSpline, loss: &[Vec3]) -> Vec3 {
-    let m = fluid.particle_mass();
-    let (rho, x) = (&fluid.densities, &fluid.positions);
-    let mut s = loss[k] * ((m / rho[k]) * kernel.w_zero());
+    // `V_j = m / rho_j`, cached with the densities.
+    let (vol, x) = (&fluid.volumes, &fluid.positions);
+    let mut s = loss[k] * (vol[k] * kernel.w_zero());
     for &j in nb.fluid.neighbors(k) {
         let j = j as usize;
-        s += loss[j] * ((m / rho[j]) * kernel.w(&(x[k] - x[j])));
+        s += loss[j] * (vol[j] * kernel.w(&(x[k] - x[j])));
     }
     s
 }

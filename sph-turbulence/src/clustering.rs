@@ -301,13 +301,13 @@ impl NearestSampleCells {
     pub fn cell_strengths(&self, fluid: &Fluid, loss: &[Vec3], coefficient: Real, out: &mut Vec<Vec3>) {
         let count = self.member_start.len().saturating_sub(1);
         out.resize(count, Vec3::zeros());
-        let (m, rho) = (fluid.particle_mass(), &fluid.densities);
+        let vol = &fluid.volumes;
         out.par_iter_mut().enumerate().for_each(|(q, s)| {
             let (lo, hi) = (self.member_start[q] as usize, self.member_start[q + 1] as usize);
             let mut sum = Vec3::zeros();
             for &j in &self.members[lo..hi] {
                 let j = j as usize;
-                sum += loss[j] * (m / rho[j]);
+                sum += loss[j] * vol[j];
             }
             *s = sum * coefficient;
         });
@@ -437,8 +437,11 @@ mod tests {
         for _ in 0..3000 {
             fluid.push(Vec3::new(rng.random(), rng.random(), rng.random()), Vec3::zeros());
         }
-        for rho in fluid.densities.iter_mut() {
+        let m = fluid.particle_mass();
+        for (rho, vol) in fluid.densities.iter_mut().zip(fluid.volumes.iter_mut()) {
             *rho = 900.0 + 200.0 * rng.random::<Real>();
+            // The volumes go with the densities (`compute_densities` keeps them so).
+            *vol = m / *rho;
         }
         let loss: Vec<Vec3> = (0..fluid.len())
             .map(|_| Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5))
@@ -463,7 +466,6 @@ mod tests {
         let mut strengths = Vec::new();
         cells.cell_strengths(&fluid, &loss, 0.5, &mut strengths);
         let total: Vec3 = strengths.iter().sum();
-        let m = fluid.particle_mass();
         let expected: Vec3 = loss
             .iter()
             .zip(&fluid.densities)

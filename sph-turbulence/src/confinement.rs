@@ -107,14 +107,14 @@ impl TurbulenceModel for VorticityConfinementModel {
             .zip(self.omega.par_iter())
             .for_each(|(m, o)| *m = o.norm());
         let (omega, mag) = (&self.omega, &self.magnitude);
-        let m = fluid.particle_mass();
-        let rho = &fluid.densities;
+        // `V_j = m / rho_j`, cached with the densities.
+        let vol = &fluid.volumes;
         let epsilon = self.params.epsilon;
         fluid.accelerations.par_iter_mut().enumerate().for_each(|(i, a)| {
             let mut eta = Vec3::zeros();
             for k in nb.fluid.range(i) {
                 let j = nb.fluid.indices[k] as usize;
-                eta += nb.fluid.gradients[k] * ((m / rho[j]) * (mag[j] - mag[i]));
+                eta += nb.fluid.gradients[k] * (vol[j] * (mag[j] - mag[i]));
             }
             let len = eta.norm();
             if len > 0.0 && len.is_finite() {

@@ -226,6 +226,8 @@ impl TurbulenceModel for MicropolarModel {
         self.smoothing.resize(n, Vec3::zeros());
         let w = fluid.fields.vector(field);
         let (rho, v, x) = (&fluid.densities, &fluid.velocities, &fluid.positions);
+        // `V_j = m / rho_j`, cached with the densities.
+        let vol = &fluid.volumes;
         // W_ij from the distance: the fluid pair list keeps no kernel values.
         let kernel = ctx.kernel;
         fluid
@@ -244,7 +246,7 @@ impl TurbulenceModel for MicropolarModel {
                     let dw = wi - w[j];
                     curl_w += dw.cross(&g) * m;
                     curl_v += (v[i] - v[j]).cross(&g) * m;
-                    spread += dw * ((m / rho[j]) * kernel.w(&(x[i] - x[j])));
+                    spread += dw * (vol[j] * kernel.w(&(x[i] - x[j])));
                 }
                 let mut curl_w_b = Vec3::zeros();
                 let mut curl_v_b = Vec3::zeros();

@@ -135,16 +135,15 @@ impl VorticityRefinementModel {
                 format!("one per fluid particle ({n})"),
             ));
         }
-        let m = fluid.particle_mass();
-        let rho = &fluid.densities;
-        let x = &fluid.positions;
+        // `V_j = m / rho_j`, cached with the densities.
+        let (vol, x) = (&fluid.volumes, &fluid.positions);
         let regulariser = 0.1 * kernel.support_radius();
         self.psi.resize(n, Vec3::zeros());
         self.psi.par_iter_mut().enumerate().for_each(|(i, p)| {
             let mut s = Vec3::zeros();
             for k in neighbors.fluid.range(i) {
                 let j = neighbors.fluid.indices[k] as usize;
-                s += loss[j] * ((m / rho[j]) / ((x[i] - x[j]).norm() + regulariser));
+                s += loss[j] * (vol[j] / ((x[i] - x[j]).norm() + regulariser));
             }
             *p = s * (1.0 / (4.0 * PI));
         });

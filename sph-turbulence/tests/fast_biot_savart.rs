@@ -306,7 +306,9 @@ fn results_are_bit_identical_for_one_and_two_threads() {
 }
 
 /// The AVX2 build (where the CPU has it) and the portable build of the tree give the same
-/// bits: the same source, with no fused multiply-add.
+/// bits (the same source, with no fused multiply-add); its AVX-512 build, which fuses the far
+/// field's multiply-adds, is within a few units of f32's last place of them. The local
+/// expansions give the same bits in every build.
 #[test]
 fn simd_and_portable_builds_give_the_same_bits() {
     let v = clustered_set(3000, 4, 10);
@@ -327,8 +329,19 @@ fn simd_and_portable_builds_give_the_same_bits() {
             0.02,
         );
         eprintln!("widest build: {}", tree(0.7).build_name());
-        assert_eq!(widest, portable, "quadrupole {quadrupole}: widest build");
         assert_eq!(avx2, portable, "quadrupole {quadrupole}: AVX2 build");
+        if tree(0.7).build_name() == "avx512" {
+            // Relative to the field's RMS: f32 round-off summed over a few hundred terms.
+            let (rms, max) = errors(&widest, &portable);
+            eprintln!("quadrupole {quadrupole}: AVX-512 against portable: relative RMS {rms:.2e}, max {max:.2e}");
+            assert!(
+                rms < 1e-6 && max < 1e-5,
+                "quadrupole {quadrupole}: AVX-512 build {rms:.2e} {max:.2e}"
+            );
+            assert_ne!(widest, portable, "the AVX-512 build fuses its multiply-adds");
+        } else {
+            assert_eq!(widest, portable, "quadrupole {quadrupole}: widest build");
+        }
     }
     let widest = run(&mut LocalExpansionSummation::default(), &v, &targets, 0.02);
     let portable = run(&mut LocalExpansionSummation::default().portable(), &v, &targets, 0.02);

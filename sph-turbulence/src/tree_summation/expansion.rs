@@ -85,18 +85,48 @@ pub(crate) struct Lanes {
     pub z: [Real; GROUP],
 }
 
+/// How the far field forms `a b + c`: rounded twice ([`Separate`], the portable and AVX2
+/// builds, which give the same bits) or once ([`Fused`], only instantiated in a build compiled
+/// with fused multiply-adds, where `mul_add` is one instruction; elsewhere it would call the C
+/// library's software `fma`).
+pub(crate) trait MulAdd {
+    /// `a b + c`.
+    fn mul_add(a: Real, b: Real, c: Real) -> Real;
+}
+
+/// `a b + c` as a product and a sum.
+pub(crate) struct Separate;
+
+impl MulAdd for Separate {
+    #[inline(always)]
+    fn mul_add(a: Real, b: Real, c: Real) -> Real {
+        a * b + c
+    }
+}
+
+/// `a b + c` with one rounding.
+pub(crate) struct Fused;
+
+impl MulAdd for Fused {
+    #[inline(always)]
+    fn mul_add(a: Real, b: Real, c: Real) -> Real {
+        a.mul_add(b, c)
+    }
+}
+
 /// Adds the expansion of a node's `sum_k s_k x K(t - x_k)` (without the `1 / 4 pi`) about
 /// `centre`, to the dipole term or to the quadrupole term if `QUADRUPOLE`, at each target
 /// lane of `t` to `u` (the equations of the module; lanes in parallel, straight-line vector
-/// arithmetic).
+/// arithmetic, its products and sums formed as `F` says).
 #[inline(always)]
-pub(crate) fn far_field_group<const QUADRUPOLE: bool>(
+pub(crate) fn far_field_group<const QUADRUPOLE: bool, F: MulAdd>(
     m: &Moments,
     centre: [Real; 3],
     t: &Lanes,
     eps2: Real,
     u: &mut Lanes,
 ) {
+    let fma = F::mul_add;
     let [s0, s1, s2] = m.s;
     let d = &m.d;
     // a(D), the axial vector of the dipole tensor: sum s_k x y_k.
@@ -108,21 +138,24 @@ pub(crate) fn far_field_group<const QUADRUPOLE: bool>(
         q[1][0] + q[1][1] + q[1][2],
         q[2][0] + q[2][1] + q[2][2],
     );
+    // `a x + b y + c z`.
+    let dot = |a: Real, b: Real, c: Real, x: Real, y: Real, z: Real| fma(a, x, fma(b, y, c * z));
     for l in 0..GROUP {
         let x = t.x[l] - centre[0];
         let y = t.y[l] - centre[1];
         let z = t.z[l] - centre[2];
-        let inv_q = 1.0 / (x * x + y * y + z * z + eps2);
+        let inv_q = 1.0 / fma(x, x, fma(y, y, fma(z, z, eps2)));
         let f3 = inv_q * inv_q.sqrt();
         let f5 = f3 * inv_q;
         // D d = sum s_k (d . y_k).
-        let dd0 = d[0][0] * x + d[0][1] * y + d[0][2] * z;
-        let dd1 = d[1][0] * x + d[1][1] * y + d[1][2] * z;
-        let dd2 = d[2][0] * x + d[2][1] * y + d[2][2] * z;
+        let dd0 = dot(d[0][0], d[0][1], d[0][2], x, y, z);
+        let dd1 = dot(d[1][0], d[1][1], d[1][2], x, y, z);
+        let dd2 = dot(d[2][0], d[2][1], d[2][2], x, y, z);
         // u = w x d + r: the monopole and the dipole.
-        let mut w0 = s0 * f3 + 3.0 * f5 * dd0;
-        let mut w1 = s1 * f3 + 3.0 * f5 * dd1;
-        let mut w2 = s2 * f3 + 3.0 * f5 * dd2;
+        let f5_3 = 3.0 * f5;
+        let mut w0 = fma(s0, f3, f5_3 * dd0);
+        let mut w1 = fma(s1, f3, f5_3 * dd1);
+        let mut w2 = fma(s2, f3, f5_3 * dd2);
         let mut r0 = -f3 * a0;
         let mut r1 = -f3 * a1;
         let mut r2 = -f3 * a2;
@@ -130,25 +163,25 @@ pub(crate) fn far_field_group<const QUADRUPOLE: bool>(
             let g1 = -3.0 * f5;
             let g2 = 15.0 * f5 * inv_q;
             // M_mn = sum_l Q_mnl d_l.
-            let m00 = q[0][0] * x + q[0][3] * y + q[0][4] * z;
-            let m01 = q[0][3] * x + q[0][1] * y + q[0][5] * z;
-            let m02 = q[0][4] * x + q[0][5] * y + q[0][2] * z;
-            let m10 = q[1][0] * x + q[1][3] * y + q[1][4] * z;
-            let m11 = q[1][3] * x + q[1][1] * y + q[1][5] * z;
-            let m12 = q[1][4] * x + q[1][5] * y + q[1][2] * z;
-            let m20 = q[2][0] * x + q[2][3] * y + q[2][4] * z;
-            let m21 = q[2][3] * x + q[2][1] * y + q[2][5] * z;
-            let m22 = q[2][4] * x + q[2][5] * y + q[2][2] * z;
-            w0 += 0.5 * (g1 * t0 + g2 * (m00 * x + m01 * y + m02 * z));
-            w1 += 0.5 * (g1 * t1 + g2 * (m10 * x + m11 * y + m12 * z));
-            w2 += 0.5 * (g1 * t2 + g2 * (m20 * x + m21 * y + m22 * z));
-            r0 += g1 * (m12 - m21);
-            r1 += g1 * (m20 - m02);
-            r2 += g1 * (m01 - m10);
+            let m00 = dot(q[0][0], q[0][3], q[0][4], x, y, z);
+            let m01 = dot(q[0][3], q[0][1], q[0][5], x, y, z);
+            let m02 = dot(q[0][4], q[0][5], q[0][2], x, y, z);
+            let m10 = dot(q[1][0], q[1][3], q[1][4], x, y, z);
+            let m11 = dot(q[1][3], q[1][1], q[1][5], x, y, z);
+            let m12 = dot(q[1][4], q[1][5], q[1][2], x, y, z);
+            let m20 = dot(q[2][0], q[2][3], q[2][4], x, y, z);
+            let m21 = dot(q[2][3], q[2][1], q[2][5], x, y, z);
+            let m22 = dot(q[2][4], q[2][5], q[2][2], x, y, z);
+            w0 += 0.5 * fma(g1, t0, g2 * dot(m00, m01, m02, x, y, z));
+            w1 += 0.5 * fma(g1, t1, g2 * dot(m10, m11, m12, x, y, z));
+            w2 += 0.5 * fma(g1, t2, g2 * dot(m20, m21, m22, x, y, z));
+            r0 = fma(g1, m12 - m21, r0);
+            r1 = fma(g1, m20 - m02, r1);
+            r2 = fma(g1, m01 - m10, r2);
         }
-        u.x[l] += w1 * z - w2 * y + r0;
-        u.y[l] += w2 * x - w0 * z + r1;
-        u.z[l] += w0 * y - w1 * x + r2;
+        u.x[l] += fma(w1, z, fma(-w2, y, r0));
+        u.y[l] += fma(w2, x, fma(-w0, z, r1));
+        u.z[l] += fma(w0, y, fma(-w1, x, r2));
     }
 }
 
@@ -202,9 +235,9 @@ mod tests {
         };
         let mut u = Lanes::default();
         if quadrupole {
-            far_field_group::<true>(m, [0.0; 3], &t, eps2, &mut u);
+            far_field_group::<true, Separate>(m, [0.0; 3], &t, eps2, &mut u);
         } else {
-            far_field_group::<false>(m, [0.0; 3], &t, eps2, &mut u);
+            far_field_group::<false, Separate>(m, [0.0; 3], &t, eps2, &mut u);
         }
         assert!((1..GROUP).all(|l| (u.x[l], u.y[l], u.z[l]) == (u.x[0], u.y[0], u.z[0])));
         [u.x[0], u.y[0], u.z[0]]

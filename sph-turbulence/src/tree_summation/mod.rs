@@ -12,7 +12,7 @@ mod octree;
 pub(crate) use expansion::{GROUP, Lanes, near_field_group};
 
 use crate::biot_savart::{BiotSavartSummation, VortexParticles};
-use expansion::far_field_group;
+use expansion::{Fused, MulAdd, Separate, far_field_group};
 use octree::Octree;
 use rayon::prelude::*;
 use sph_core::real::PI;
@@ -83,8 +83,10 @@ pub struct BarnesHutSummation {
     build: TraversalBuild,
 }
 
-/// Which build of the group traversal runs: the same source compiled three ways, with the
-/// same bits (`tests/fast_biot_savart.rs`), each behind the proof that the CPU has it.
+/// Which build of the group traversal runs: the same source compiled three ways, each behind
+/// the proof that the CPU has it. The portable and AVX2 builds give the same bits, and so do
+/// all three for the local expansions; the tree's AVX-512 build fuses its far field's
+/// multiply-adds, a few units in the last place away (`tests/fast_biot_savart.rs`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum TraversalBuild {
     Portable,
@@ -169,14 +171,14 @@ impl BarnesHutSummation {
         self
     }
 
-    /// The portable build of the summation even on a CPU with AVX2 (the same bits; for
-    /// tests and measurements).
+    /// The portable build of the summation even on a CPU with AVX2 (the same bits as the
+    /// AVX2 build; for tests and measurements).
     pub fn portable(mut self) -> Self {
         self.build = TraversalBuild::Portable;
         self
     }
 
-    /// At most the AVX2 build, even on a CPU with AVX-512 (the same bits; for tests and
+    /// At most the AVX2 build, even on a CPU with AVX-512 (the portable bits; for tests and
     /// measurements).
     pub fn at_most_avx2(mut self) -> Self {
         if let TraversalBuild::Avx512(proof) = self.build {
@@ -240,8 +242,8 @@ impl BiotSavartSummation for BarnesHutSummation {
             .zip(self.target_order.par_chunks(task))
             .for_each(|(out, order)| match build {
                 #[cfg(target_arch = "x86_64")]
-                // SAFETY: an `Avx512` exists only when the CPU reports AVX-512 F and VL and
-                // AVX2 (`Avx512::detect`).
+                // SAFETY: an `Avx512` exists only when the CPU reports AVX-512 F and VL, FMA
+                // and AVX2 (`Avx512::detect`).
                 TraversalBuild::Avx512(_proof) => unsafe {
                     evaluate_task_avx512(tree, targets, order, out, eps2, quadrupole)
                 },
@@ -250,7 +252,7 @@ impl BiotSavartSummation for BarnesHutSummation {
                 TraversalBuild::Avx2(_proof) => unsafe {
                     evaluate_task_avx2(tree, targets, order, out, eps2, quadrupole)
                 },
-                _ => evaluate_task(tree, targets, order, out, eps2, quadrupole),
+                _ => evaluate_task::<Separate>(tree, targets, order, out, eps2, quadrupole),
             });
         for (&key, u) in self.target_order.iter().zip(&self.sorted_out) {
             out[(key & 0xffff_ffff) as usize] = *u;
@@ -273,17 +275,20 @@ unsafe fn evaluate_task_avx2(
     eps2: Real,
     quadrupole: bool,
 ) {
-    evaluate_task(tree, targets, order, out, eps2, quadrupole);
+    evaluate_task::<Separate>(tree, targets, order, out, eps2, quadrupole);
 }
 
-/// [`evaluate_task`] compiled for AVX-512 F and VL: the same 8-lane arithmetic with 32 vector
-/// registers, so fewer spills in the expansion's many terms; no fused multiply-add, so the same
-/// bits.
+/// [`evaluate_task`] compiled for AVX-512 F and VL with FMA: the same 8-lane arithmetic with
+/// 32 vector registers, so fewer spills in the expansion's many terms, and the far field's
+/// products and sums fused (about 12 % faster at 59 319 x 59 319). The near field is the
+/// portable arithmetic; the far field's single roundings put the result a few units in f32's
+/// last place from the portable and AVX2 builds (which agree bit for bit), and it is the same
+/// for any thread count.
 ///
 /// # Safety
-/// The CPU must support AVX-512 F and VL and AVX2.
+/// The CPU must support AVX-512 F and VL, FMA and AVX2.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,avx512f,avx512vl")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
 unsafe fn evaluate_task_avx512(
     tree: &Octree,
     targets: &[Vec3],
@@ -292,13 +297,20 @@ unsafe fn evaluate_task_avx512(
     eps2: Real,
     quadrupole: bool,
 ) {
-    evaluate_task(tree, targets, order, out, eps2, quadrupole);
+    evaluate_task::<Fused>(tree, targets, order, out, eps2, quadrupole);
 }
 
 /// The velocities (with the `1 / 4 pi`) at the sorted targets `order` of one task, group by
 /// group, into `out`.
 #[inline(always)]
-fn evaluate_task(tree: &Octree, targets: &[Vec3], order: &[u64], out: &mut [Vec3], eps2: Real, quadrupole: bool) {
+fn evaluate_task<F: MulAdd>(
+    tree: &Octree,
+    targets: &[Vec3],
+    order: &[u64],
+    out: &mut [Vec3],
+    eps2: Real,
+    quadrupole: bool,
+) {
     for (out, order) in out.chunks_mut(GROUP).zip(order.chunks(GROUP)) {
         let mut t = Lanes::default();
         for l in 0..GROUP {
@@ -306,7 +318,7 @@ fn evaluate_task(tree: &Octree, targets: &[Vec3], order: &[u64], out: &mut [Vec3
             let p = targets[(order[l.min(order.len() - 1)] & 0xffff_ffff) as usize];
             (t.x[l], t.y[l], t.z[l]) = (p.x, p.y, p.z);
         }
-        let u = group_velocity(tree, &t, eps2, quadrupole);
+        let u = group_velocity::<F>(tree, &t, eps2, quadrupole);
         for (l, o) in out.iter_mut().enumerate() {
             *o = Vec3::new(u.x[l], u.y[l], u.z[l]) * (1.0 / (4.0 * PI));
         }
@@ -374,7 +386,7 @@ pub(crate) fn sort_targets(targets: &[Vec3], order: &mut Vec<u64>, scratch: &mut
 /// expanded and skipped, a near leaf summed exactly, a near inner node opened (its first
 /// child is the next node).
 #[inline(always)]
-fn group_velocity(tree: &Octree, t: &Lanes, eps2: Real, quadrupole: bool) -> Lanes {
+fn group_velocity<F: MulAdd>(tree: &Octree, t: &Lanes, eps2: Real, quadrupole: bool) -> Lanes {
     let lo = [t.x, t.y, t.z].map(|c| c.iter().copied().fold(Real::INFINITY, Real::min));
     let hi = [t.x, t.y, t.z].map(|c| c.iter().copied().fold(Real::NEG_INFINITY, Real::max));
     let nodes = &tree.nodes[..];
@@ -391,9 +403,9 @@ fn group_velocity(tree: &Octree, t: &Lanes, eps2: Real, quadrupole: bool) -> Lan
         }
         if r2 > node.open2 {
             if quadrupole {
-                far_field_group::<true>(&node.moments, c, t, eps2, &mut u);
+                far_field_group::<true, F>(&node.moments, c, t, eps2, &mut u);
             } else {
-                far_field_group::<false>(&node.moments, c, t, eps2, &mut u);
+                far_field_group::<false, F>(&node.moments, c, t, eps2, &mut u);
             }
         } else if node.leaf {
             near_field_group(sorted.range(node.lo as usize, node.hi as usize), t, eps2, &mut u);
