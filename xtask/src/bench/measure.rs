@@ -1,9 +1,9 @@
 //! One measured run of `cargo xtask bench`: a scene with one pressure solver and one
-//! turbulence model for a fixed simulated time (or a fixed number of steps), in the calling
-//! thread's rayon pool, with the step's phase profile and the size of the pair lists.
+//! turbulence model for a fixed simulated time, advanced in blocks that take turns with the
+//! round's other configurations, with the step's phase profile and the size of the pair
+//! lists.
 
 use sph_core::StepTimings;
-use sph_scenes::runner::{RunOptions, run_scene};
 use sph_scenes::scene::MethodSpec;
 use sph_scenes::{MethodRegistry, Scene, SceneError, build_scene};
 
@@ -54,52 +54,108 @@ impl Measured {
     }
 }
 
-/// Runs `scene` with `pressure` and `turbulence` (registry names) for `duration_s` simulated
-/// seconds (every configuration covers the same stretch of the flow, so per-step figures
-/// compare like with like), in the current rayon pool.
-pub fn measure(
-    registry: &MethodRegistry,
-    scene: &Scene,
-    pressure: &str,
-    turbulence: &str,
-    duration_s: f64,
-) -> Result<Measured, SceneError> {
-    let mut scene = scene.clone();
-    if scene.pressure.kind != pressure {
-        scene.pressure = MethodSpec::named(pressure);
-    }
-    scene.turbulence = MethodSpec::named(turbulence);
-    let mut built = build_scene(&scene, registry)?;
-    let particles = built.simulation.fluid.len();
-    let boundary_particles = built.simulation.boundary.len();
-    let mut profile = StepTimings::default();
-    let opts = RunOptions::in_memory(duration_s, None);
-    let summary = run_scene(&mut built, &opts, |sim, _| {
-        let t = sim.last_timings();
-        for (sum, value) in phases_mut(&mut profile).into_iter().zip(phases(&t)) {
-            *sum += value;
+/// One configuration's run, advanced in blocks of simulated time so that the configurations
+/// of a round take turns (`cargo xtask bench --blocks`): each samples the machine over the
+/// whole round instead of a few seconds of it, which is what a ratio between two of them
+/// needs on a machine whose speed drifts. The first step of each block, which starts with the
+/// caches holding another configuration's data, is taken but not timed.
+pub struct Run {
+    built: sph_scenes::BuiltScene,
+    particles: usize,
+    boundary_particles: usize,
+    steps: u64,
+    timed_steps: u64,
+    timed_ms: f64,
+    density_iterations: f64,
+    divergence_iterations: f64,
+    profile: StepTimings,
+    model_counters: Vec<(&'static str, f64)>,
+}
+
+impl Run {
+    /// Builds `scene` with `pressure` and `turbulence` (registry names), in the current rayon
+    /// pool.
+    pub fn new(registry: &MethodRegistry, scene: &Scene, pressure: &str, turbulence: &str) -> Result<Self, SceneError> {
+        let mut scene = scene.clone();
+        if scene.pressure.kind != pressure {
+            scene.pressure = MethodSpec::named(pressure);
         }
-    })?;
-    let n = summary.steps.max(1) as f64;
-    for slot in phases_mut(&mut profile) {
-        *slot /= n;
+        scene.turbulence = MethodSpec::named(turbulence);
+        let built = build_scene(&scene, registry)?;
+        let particles = built.simulation.fluid.len();
+        let boundary_particles = built.simulation.boundary.len();
+        Ok(Self {
+            built,
+            particles,
+            boundary_particles,
+            steps: 0,
+            timed_steps: 0,
+            timed_ms: 0.0,
+            density_iterations: 0.0,
+            divergence_iterations: 0.0,
+            profile: StepTimings::default(),
+            model_counters: Vec::new(),
+        })
     }
-    let mean = |f: fn(&sph_core::StepMetrics) -> f64| summary.metrics.iter().skip(1).map(f).sum::<f64>() / n;
-    let nb = &built.simulation.neighbors;
-    Ok(Measured {
-        particles,
-        boundary_particles,
-        steps: summary.steps,
-        simulated_s: summary.simulated_s,
-        wall_s: summary.wall_s,
-        mean_density_iterations: mean(|m| m.pressure_iterations as f64),
-        mean_divergence_iterations: mean(|m| m.divergence_iterations as f64),
-        mean_ms_per_step: mean(|m| m.step_ms),
-        profile,
-        model_counters: summary.model_counters.iter().map(|(k, v)| (*k, v / n)).collect(),
-        fluid_pairs: nb.fluid.num_pairs(),
-        boundary_pairs: nb.boundary.num_pairs(),
-    })
+
+    /// Steps until the simulated time reaches `until_s`, in the current rayon pool, timing
+    /// every step but the first of the call.
+    pub fn advance_to(&mut self, until_s: f64) -> Result<(), SceneError> {
+        let mut first = true;
+        loop {
+            let sim = &mut self.built.simulation;
+            if sim.time() >= until_s * (1.0 - 1e-9) {
+                return Ok(());
+            }
+            let m = sim.step()?;
+            self.steps += 1;
+            self.density_iterations += m.pressure_iterations as f64;
+            self.divergence_iterations += m.divergence_iterations as f64;
+            for (name, value) in sim.turbulence_model().counters() {
+                match self.model_counters.iter_mut().find(|(n, _)| *n == name) {
+                    Some((_, v)) => *v += value,
+                    None => self.model_counters.push((name, value)),
+                }
+            }
+            if !first {
+                self.timed_steps += 1;
+                self.timed_ms += m.step_ms;
+                let t = sim.last_timings();
+                for (sum, value) in phases_mut(&mut self.profile).into_iter().zip(phases(&t)) {
+                    *sum += value;
+                }
+            }
+            first = false;
+        }
+    }
+
+    /// The measurement: per-step means over the timed steps (the iteration counts and the
+    /// model's counters over all of them); the wall time is that mean times the steps.
+    pub fn finish(self) -> Measured {
+        let timed = self.timed_steps.max(1) as f64;
+        let mut profile = self.profile;
+        for slot in phases_mut(&mut profile) {
+            *slot /= timed;
+        }
+        let n = self.steps.max(1) as f64;
+        let mean_ms_per_step = self.timed_ms / timed;
+        let sim = &self.built.simulation;
+        let nb = &sim.neighbors;
+        Measured {
+            particles: self.particles,
+            boundary_particles: self.boundary_particles,
+            steps: self.steps,
+            simulated_s: sim.time(),
+            wall_s: mean_ms_per_step * 1e-3 * self.steps as f64,
+            mean_density_iterations: self.density_iterations / n,
+            mean_divergence_iterations: self.divergence_iterations / n,
+            mean_ms_per_step,
+            profile,
+            model_counters: self.model_counters.iter().map(|(k, v)| (*k, v / n)).collect(),
+            fluid_pairs: nb.fluid.num_pairs(),
+            boundary_pairs: nb.boundary.num_pairs(),
+        }
+    }
 }
 
 /// The phases of a profile, in the report's column order.
@@ -140,3 +196,34 @@ pub const PHASE_NAMES: [&str; 8] = [
     "advance",
     "vorticity + pair sums + diagnostics",
 ];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run advanced in blocks covers the whole duration, counts every step and times all
+    /// but the first of each block.
+    #[test]
+    fn blocks_cover_the_duration_and_skip_each_first_step() {
+        let registry = MethodRegistry::with_builtins();
+        let scene = sph_scenes::builtin::builtin("hydrostatic")
+            .unwrap()
+            .scene_with_fluid_particles(1000, "test")
+            .unwrap();
+        let mut run = Run::new(&registry, &scene, "dfsph", "none").unwrap();
+        let blocks = 3;
+        let duration = 0.03;
+        for b in 1..=blocks {
+            run.advance_to(duration * b as f64 / blocks as f64).unwrap();
+        }
+        let (steps, timed) = (run.steps, run.timed_steps);
+        assert!(steps > 2 * blocks as u64, "{steps} steps");
+        assert_eq!(timed, steps - blocks as u64);
+        let m = run.finish();
+        assert!(m.simulated_s >= duration * (1.0 - 1e-9), "{}", m.simulated_s);
+        assert_eq!(m.steps, steps);
+        assert!(m.mean_ms_per_step > 0.0);
+        assert!((m.wall_s - m.mean_ms_per_step * 1e-3 * steps as f64).abs() < 1e-12);
+        assert!(m.mean_density_iterations >= 1.0);
+    }
+}

@@ -2,7 +2,8 @@
 //! requested pressure solver under no turbulence model and each turbulence model under DFSPH,
 //! in alternated rounds, so that every ratio to DFSPH is taken within one round and every
 //! absolute figure is the median over the rounds (this machine's speed drifts by 20 % and more
-//! between runs). DFSPH also runs on one thread in every round, for the thread scaling. The
+//! between runs). Within a round the configurations take turns in blocks of simulated time
+//! (`--blocks`), so that each one's steps are spread over the whole round. DFSPH also runs on one thread in every round, for the thread scaling. The
 //! report lists the issue-14 targets with what was measured (`report.rs`).
 //!
 //! `cargo xtask bench --scaling`: the scaling table (`scaling.rs`), every point in a process of
@@ -12,7 +13,7 @@ mod measure;
 mod report;
 mod scaling;
 
-use measure::{Measured, measure};
+use measure::{Measured, Run};
 use sph_scenes::{MethodRegistry, SceneError};
 use std::path::PathBuf;
 
@@ -25,6 +26,10 @@ pub struct BenchArgs {
     /// Alternated rounds over all configurations; absolute figures are medians over them.
     #[arg(long, default_value_t = 5)]
     repeats: usize,
+    /// Blocks of simulated time per round: the round's configurations take turns, each
+    /// advancing by `duration / blocks` (the first step of each block is not timed).
+    #[arg(long, default_value_t = 10)]
+    blocks: usize,
     /// Pressure solvers to measure under no turbulence model (comma-separated).
     #[arg(long, default_value = "dfsph,iisph,wcsph", value_delimiter = ',')]
     pressure: Vec<String>,
@@ -74,6 +79,9 @@ pub fn run(args: &BenchArgs) -> Result<(), SceneError> {
     if args.repeats == 0 {
         return Err(SceneError::invalid("--repeats", 0, "at least 1 round"));
     }
+    if args.blocks == 0 {
+        return Err(SceneError::invalid("--blocks", 0, "at least 1 block per round"));
+    }
     if !(args.duration.is_finite() && args.duration > 0.0) {
         return Err(SceneError::invalid(
             "--duration",
@@ -101,26 +109,44 @@ pub fn run(args: &BenchArgs) -> Result<(), SceneError> {
             runs: Vec::new(),
         })
         .collect();
+    let pool_of = |c: &Config| {
+        if c.threads == args.threads {
+            &pools[0]
+        } else {
+            &pools[1]
+        }
+    };
     for round in 0..args.repeats {
-        for r in &mut rounds {
+        eprintln!(
+            "xtask bench: round {}/{}: {} configurations of {} taking turns in {} blocks of {:.4} s ...",
+            round + 1,
+            args.repeats,
+            rounds.len(),
+            args.scene,
+            args.blocks,
+            args.duration / args.blocks as f64
+        );
+        let mut runs = rounds
+            .iter()
+            .map(|r| {
+                let c = &r.config;
+                pool_of(c).install(|| Run::new(&registry, &scene, &c.pressure, &c.turbulence))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        for block in 1..=args.blocks {
+            let until_s = args.duration * block as f64 / args.blocks as f64;
+            for (run, r) in runs.iter_mut().zip(&rounds) {
+                pool_of(&r.config).install(|| run.advance_to(until_s))?;
+            }
+        }
+        for (run, r) in runs.into_iter().zip(&mut rounds) {
+            let m = run.finish();
             let c = &r.config;
             eprintln!(
-                "xtask bench: round {}/{}: {} with {} / {} on {} thread(s) ...",
-                round + 1,
-                args.repeats,
-                args.scene,
+                "  {} / {} on {} thread(s): {} steps, {:.1} ms/step, {:.3} M particle-steps/s",
                 c.pressure,
                 c.turbulence,
-                c.threads
-            );
-            let p = if c.threads == args.threads {
-                &pools[0]
-            } else {
-                &pools[1]
-            };
-            let m = p.install(|| measure(&registry, &scene, &c.pressure, &c.turbulence, args.duration))?;
-            eprintln!(
-                "  {} steps, {:.1} ms/step, {:.3} M particle-steps/s",
+                c.threads,
                 m.steps,
                 m.mean_ms_per_step,
                 m.particle_steps_per_s() * 1e-6

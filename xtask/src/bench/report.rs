@@ -76,14 +76,17 @@ pub fn format(args: &BenchArgs, rounds: &[Rounds]) -> String {
     let base = find("dfsph", "none", args.threads).unwrap_or(&[]);
     let _ = writeln!(
         s,
-        "# cargo xtask bench: {} ({} threads, {} s simulated per configuration, {} alternated rounds)\n",
-        args.scene, args.threads, args.duration, args.repeats
+        "# cargo xtask bench: {} ({} threads, {} s simulated per configuration, {} alternated rounds of {} blocks)\n",
+        args.scene, args.threads, args.duration, args.repeats, args.blocks
     );
     let _ = writeln!(s, "CPU: {}; {}.\n", cpu_model(), simd_in_use());
     let _ = writeln!(
         s,
         "Absolute figures are medians over the rounds; every ratio is taken within a round (each \
-         configuration against the DFSPH run of the same round) and the median of those is shown.\n"
+         configuration against the DFSPH run of the same round) and the median of those is shown. \
+         Within a round the configurations take turns, each advancing by a block of simulated time \
+         at its turn; the first step of each block (caches holding another configuration's data) \
+         is not timed, and the wall time is the timed steps' mean times the steps.\n"
     );
 
     // The targets of issue 14.
