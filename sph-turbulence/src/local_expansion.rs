@@ -200,8 +200,8 @@ impl BiotSavartSummation for LocalExpansionSummation {
         self.sorted_out.resize(n, Vec3::zeros());
         let task = self.box_size * BOXES_PER_TASK;
         let tasks = n.div_ceil(task);
-        let jobs = tasks.min(self.max_jobs);
-        let job = tasks.div_ceil(jobs) * task;
+        // Consecutive work items per job, so that there are at most `max_jobs` jobs.
+        let job = tasks.div_ceil(tasks.min(self.max_jobs)) * task;
         let jobs = n.div_ceil(job);
         if self.scratch.len() < jobs {
             self.scratch.resize_with(jobs, BoxScratch::default);
