@@ -11,7 +11,8 @@ use crate::real::{Real, Vec3};
 ///
 /// `fluid.velocities` holds `u(n)` up to the velocity prediction, then `u_bar = u(n) + dt a`
 /// during the projection, then `u(n+1)`. `fluid.accelerations` holds the non-pressure
-/// accelerations of this step once they are computed.
+/// accelerations of this step once they are computed. `fluid.vorticity` holds the curl of the
+/// state the step started from, on this step's pair lists ([`Fluid::vorticity`]).
 #[derive(Debug)]
 pub struct StepContext<'a> {
     /// The fluid.

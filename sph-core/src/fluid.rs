@@ -25,8 +25,11 @@ pub struct Fluid {
     pub volumes: Vec<Real>,
     /// Stable particle ids: identity across reorders and removals.
     pub ids: Vec<u32>,
-    /// Curl of the velocity at the end of the last step (1/s); what `vorticity_mean` averages
-    /// and what the particle files carry as `vorticity`.
+    /// Curl of the velocity at the end of the last step (1/s), measured on the pair lists the
+    /// next step starts with; what `vorticity_mean` averages and what the particle files carry
+    /// as `vorticity`. During a step it still holds that curl of the step's starting state
+    /// (under DFSPH, of the velocities before the divergence solve); a turbulence model's
+    /// `observe` may read it (sph-turbulence's vorticity loss does).
     pub vorticity: Vec<Vec3>,
     /// Extra named per-particle state registered by solvers and models.
     pub fields: FieldStore,

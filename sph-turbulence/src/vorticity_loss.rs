@@ -14,12 +14,17 @@
 //! `-dt a x sum_b V_b grad W_ib` in the first layers next to every wall, a loss in still water
 //! whose Biot-Savart field drifted the water (`docs/methods.md` section 10.1).
 //!
-//! Two passes over the pairs: the velocity gradients of `u(n)` (with the walls) and of `a`
-//! (without), whose antisymmetric parts are the curls, as sph-core's `gradient` and `curl` sum
-//! them (the curl in its `+curl` sign convention); then sph-core's Laplacian of `curl(u(n))`.
+//! One pass over the pairs, where the loss is measured: the velocity gradients of `u(n)`
+//! (with the walls) and of `a` (without), whose antisymmetric parts are the curls, as
+//! sph-core's `gradient` and `curl` sum them (the curl in its `+curl` sign convention), and
+//! sph-core's Laplacian of the vorticity. The Laplacian reads the curl at the neighbours
+//! too; in a step that is `fluid.vorticity`, which the simulation measured at the end of the
+//! last step on the same pair lists (under DFSPH before the divergence solve, whose
+//! pressure-gradient correction has no curl in the continuum), so no second pass is needed
+//! (`docs/methods.md` section 10.1).
 
-use sph_core::operators::{BoundaryField, curl, laplacian_at};
-use sph_core::{Boundary, CubicSpline, Fluid, Mat3, Neighborhood, Real, StepContext, Vec3};
+use sph_core::operators::{BoundaryField, LAPLACIAN_FACTOR, curl};
+use sph_core::{Avx2, Boundary, CubicSpline, Fluid, Mat3, Neighborhood, Real, StepContext, Vec3};
 
 use rayon::prelude::*;
 
@@ -35,13 +40,11 @@ pub const VORTICITY_LOSS_FIELD: &str = "vorticity_loss";
 
 /// Where [`VorticityLoss`] measures the loss: every fluid particle, or only the particles a
 /// Monte Carlo estimator reads, the samples and their fluid neighbours (the support of the
-/// smoothing of Eq. (28)), with `curl(u(n))` on their neighbours as well (the Laplacian of
-/// Eq. (18) reads it there). Elsewhere the loss, `omega_n` and `omega_next` are zero.
+/// smoothing of Eq. (28)). Elsewhere the loss, `omega_n` and `omega_next` are zero.
 ///
-/// At MCVSPH's 1 % of samples the loss is read at about a quarter of the particles and
-/// `curl(u(n))` needed at nine in ten (an estimate from the sample density, `docs/methods.md`
-/// section 10.1); the values at the particles measured are those of the full measurement,
-/// bit for bit.
+/// At MCVSPH's 1 % of samples the loss is read at about a quarter of the particles (an
+/// estimate from the sample density, `docs/methods.md` section 10.1); the values at the
+/// particles measured are those of the full measurement, bit for bit.
 #[derive(Clone, Debug, Default)]
 pub struct LossRegion {
     /// 1 where the loss is measured.
@@ -50,8 +53,7 @@ pub struct LossRegion {
 
 impl LossRegion {
     /// The region around the particles whose `flags` exceed 1/2 (one flag per fluid
-    /// particle): they and their fluid neighbours carry the loss (`curl(u(n))` is measured
-    /// on one more ring, found while the pass walks each particle's neighbours).
+    /// particle): they and their fluid neighbours carry the loss.
     pub fn around(&mut self, flags: &[Real], nb: &Neighborhood) {
         self.loss.clear();
         self.loss.resize(flags.len(), 0);
@@ -69,18 +71,94 @@ impl LossRegion {
     }
 }
 
+/// What the sums over a particle's fluid pairs read.
+struct PairInputs<'a> {
+    nb: &'a Neighborhood,
+    u: &'a [Vec3],
+    a: &'a [Vec3],
+    x: &'a [Vec3],
+    vol: &'a [Real],
+    /// The vorticity the Laplacian reads.
+    field: &'a [Vec3],
+    /// `0.01 h^2` (m^2).
+    eps2: Real,
+}
+
+/// The sums over one particle's fluid pairs: the two velocity gradients' rows side by side
+/// (`rows[r][0..3]` is row `r` of `sum_j V_j (u_j - u_i) (x) grad W_ij`, `rows[r][4..7]` the
+/// same of `a`; lanes 3 and 7 are zero) and the Laplacian's sum (without its factor).
+struct PairSums {
+    rows: [[Real; 8]; 3],
+    laplacian: Vec3,
+}
+
+impl PairSums {
+    fn velocity_gradient(&self) -> Mat3 {
+        let r = &self.rows;
+        Mat3::new(
+            r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
+        )
+    }
+
+    fn acceleration_gradient(&self) -> Mat3 {
+        let r = &self.rows;
+        Mat3::new(
+            r[0][4], r[0][5], r[0][6], r[1][4], r[1][5], r[1][6], r[2][4], r[2][5], r[2][6],
+        )
+    }
+}
+
+/// [`fluid_pair_sums`] compiled for AVX2 (no fused multiply-add: the portable bits).
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(all(target_arch = "x86_64", not(feature = "f64")))]
+#[target_feature(enable = "avx2")]
+unsafe fn fluid_pair_sums_avx2(i: usize, p: &PairInputs<'_>) -> PairSums {
+    fluid_pair_sums(i, p)
+}
+
+/// The sums over particle `i`'s fluid pairs, in pair order: per pair both gradients' rows as
+/// one eight-lane row each (`dA_r g` for `A = u` and `A = a`, one vector operation of an AVX2
+/// build), and sph-core's `laplacian_at` sum of the vorticity field, the same operations in
+/// the same order (so the same bits).
+#[inline(always)]
+fn fluid_pair_sums(i: usize, p: &PairInputs<'_>) -> PairSums {
+    let (ui, ai, xi, wi) = (p.u[i], p.a[i], p.x[i], p.field[i]);
+    let mut rows = [[0.0 as Real; 8]; 3];
+    let mut laplacian = Vec3::zeros();
+    let r = p.nb.fluid.range(i);
+    for (&j, g) in p.nb.fluid.indices[r.clone()].iter().zip(&p.nb.fluid.gradients[r]) {
+        let j = j as usize;
+        let vj = p.vol[j];
+        let du = (p.u[j] - ui) * vj;
+        let da = (p.a[j] - ai) * vj;
+        let g8 = [g.x, g.y, g.z, 0.0, g.x, g.y, g.z, 0.0];
+        for (row, acc) in rows.iter_mut().enumerate() {
+            let d8 = [du[row], du[row], du[row], du[row], da[row], da[row], da[row], da[row]];
+            for lane in 0..8 {
+                acc[lane] += d8[lane] * g8[lane];
+            }
+        }
+        let xij = xi - p.x[j];
+        laplacian += g * (vj * (wi - p.field[j]).dot(&xij) / (xij.norm_squared() + p.eps2));
+    }
+    PairSums { rows, laplacian }
+}
+
 /// The vorticity-loss pass with reusable buffers (no allocation once they have grown to the
 /// particle count).
 #[derive(Clone, Debug, Default)]
 pub struct VorticityLoss {
+    /// `curl(u(n))` from the velocity gradient, where the loss is measured.
     omega_n: Vec<Vec3>,
-    /// `omega_next`; between the two passes it holds `(grad u_bar) omega_n`, the stretching
-    /// term (1/s^2), formed in pass 1 where both are known (a vector per particle instead of
-    /// the 3 x 3 gradient), which pass 2 reads at the same particle before overwriting it.
+    /// `omega_next`, the vorticity Eq. (18) predicts for the end of the step.
     omega_next: Vec<Vec3>,
-    /// The loss; between the two passes it holds `curl(u_bar)`, which pass 2 reads at the
-    /// same particle before overwriting it (three buffers per particle instead of five).
+    /// The loss.
     loss: Vec<Vec3>,
+    /// `curl(u(n))` when the caller gives none ([`compute_from`](Self::compute_from)); empty
+    /// in a simulation's step, which reads `fluid.vorticity`.
+    curl_scratch: Vec<Vec3>,
 }
 
 impl VorticityLoss {
@@ -91,20 +169,27 @@ impl VorticityLoss {
 
     /// The loss at the time of `TurbulenceModel::observe`, when `fluid.velocities` is `u(n)`,
     /// `fluid.accelerations` holds the non-pressure accelerations and `ctx.dt` is this step's.
+    /// The Laplacian of Eq. (18) reads `fluid.vorticity`, the curl the simulation measured
+    /// at the end of the last step on this step's pair lists (the same operator, with the
+    /// walls; under DFSPH the curl of the velocities before the divergence solve).
     pub fn compute(&mut self, ctx: &StepContext<'_>) -> &[Vec3] {
         self.compute_in(ctx, None)
     }
 
     /// [`compute`](Self::compute) in `region` only (everywhere with `None`); the region
-    /// must have been built for this step's neighbour lists.
+    /// must have been built for this step's neighbour lists. Falls back to measuring the
+    /// curl itself when `fluid.vorticity` does not have one entry per fluid particle.
     pub fn compute_in(&mut self, ctx: &StepContext<'_>, region: Option<&LossRegion>) -> &[Vec3] {
-        self.compute_from_in(
-            ctx.fluid,
+        let f: &Fluid = ctx.fluid;
+        let vorticity = (f.vorticity.len() == f.len()).then_some(&f.vorticity[..]);
+        self.compute_with(
+            f,
             ctx.boundary,
             ctx.neighbors,
             ctx.kernel,
-            &ctx.fluid.velocities,
-            &ctx.fluid.accelerations,
+            &f.velocities,
+            vorticity,
+            &f.accelerations,
             ctx.dt,
             ctx.viscosity_m2_s,
             region,
@@ -113,7 +198,7 @@ impl VorticityLoss {
 
     /// The loss for explicit velocities `u(n)` (m/s), accelerations `a` (m/s^2), time step
     /// `dt` (s) and kinematic viscosity `nu` (m^2/s); `velocities` and `accelerations` have
-    /// one entry per fluid particle.
+    /// one entry per fluid particle. The Laplacian reads `curl(velocities)`, measured here.
     pub fn compute_from(
         &mut self,
         fluid: &Fluid,
@@ -152,75 +237,98 @@ impl VorticityLoss {
         viscosity_m2_s: Real,
         region: Option<&LossRegion>,
     ) -> &[Vec3] {
+        self.compute_with(
+            fluid,
+            boundary,
+            nb,
+            kernel,
+            velocities,
+            None,
+            accelerations,
+            dt,
+            viscosity_m2_s,
+            region,
+        )
+    }
+
+    /// The one pass over the pairs. `vorticity` is `curl(velocities)` on every fluid
+    /// particle, read by the Laplacian; with `None` it is measured first (sph-core's `curl`).
+    #[allow(clippy::too_many_arguments)]
+    fn compute_with(
+        &mut self,
+        fluid: &Fluid,
+        boundary: &Boundary,
+        nb: &Neighborhood,
+        kernel: &CubicSpline,
+        velocities: &[Vec3],
+        vorticity: Option<&[Vec3]>,
+        accelerations: &[Vec3],
+        dt: Real,
+        viscosity_m2_s: Real,
+        region: Option<&LossRegion>,
+    ) -> &[Vec3] {
         let n = fluid.len();
+        let walls = BoundaryField::velocities(boundary);
+        let field: &[Vec3] = match vorticity {
+            Some(w) if w.len() == n => w,
+            _ => {
+                self.curl_scratch.resize(n, Vec3::zeros());
+                curl(fluid, nb, velocities, Some(walls), &mut self.curl_scratch);
+                &self.curl_scratch
+            }
+        };
         let loss_mask = region.filter(|r| r.loss.len() == n).map(|r| &r.loss[..]);
         let measured = |i: usize| loss_mask.is_none_or(|m| m[i] == 1);
-        // curl(u(n)) where the loss is, and where a neighbour's Laplacian reads it.
-        let vorticity_needed =
-            |i: usize| loss_mask.is_none_or(|m| m[i] == 1 || nb.fluid.neighbors(i).iter().any(|&j| m[j as usize] == 1));
         self.omega_n.resize(n, Vec3::zeros());
         self.omega_next.resize(n, Vec3::zeros());
         self.loss.resize(n, Vec3::zeros());
         let (u, a) = (velocities, accelerations);
-        let walls = BoundaryField::velocities(boundary);
+        let (x, vol) = (&fluid.positions, &fluid.volumes);
+        let eps2 = 0.01 * kernel.support_radius() * kernel.support_radius();
+        let pairs = PairInputs {
+            nb,
+            u,
+            a,
+            x,
+            vol,
+            field,
+            eps2,
+        };
+        let avx2 = Avx2::detect();
+        #[cfg(not(all(target_arch = "x86_64", not(feature = "f64"))))]
+        let _ = avx2;
 
-        // Pass 1 over the pairs: the velocity gradient of u(n) with the walls and of a without
-        // them, as sph-core's `gradient` sums them (`sum_j V_j (A_j - A_i) (x) grad W_ij`, the
-        // walls' terms with their tangential weights). The curls are their antisymmetric parts
-        // (`curl_at`'s difference form is the same sum: `(A_i - A_j) x g` has the components
-        // `G_zy - G_yz`, `G_xz - G_zx`, `G_yx - G_xy` of `G = (A_j - A_i) g^T`), and
-        // grad(u_bar) with the walls is `G_u + dt (G_a - a_i (x) sum_b w_b V_b grad W_ib)`: the
-        // walls' value of `a` is zero. One pass and two matrices per pair instead of three
-        // operators; the same sums up to round-off (`fused_passes_equal_the_separate_operators`).
-        let vol = &fluid.volumes;
+        // Per pair: the velocity gradient of u(n) with the walls and of a without them, as
+        // sph-core's `gradient` sums them (`sum_j V_j (A_j - A_i) (x) grad W_ij`, the walls'
+        // terms with their tangential weights), and sph-core's `laplacian_at` of the
+        // vorticity field (the same sum in the same order, so the same bits). The curls are
+        // the gradients' antisymmetric parts (`curl_at`'s difference form is the same sum:
+        // `(A_i - A_j) x g` has the components `G_zy - G_yz`, `G_xz - G_zx`, `G_yx - G_xy` of
+        // `G = (A_j - A_i) g^T`), and grad(u_bar) with the walls is
+        // `G_u + dt (G_a - a_i (x) sum_b w_b V_b grad W_ib)`: the walls' value of `a` is zero
+        // (`fused_pass_equals_the_separate_operators`). Then, per particle,
+        // omega_next = omega_n + dt ((grad u_bar) omega_n + nu lap omega) and the loss
+        // omega_next - curl(u_bar).
         self.omega_n
             .par_iter_mut()
-            // Pass 1 leaves the stretching term in `omega_next` and curl(u_bar) in `loss`.
             .zip(self.omega_next.par_iter_mut().zip(self.loss.par_iter_mut()))
             .enumerate()
-            .for_each(|(i, (omega, (stretch, curl_bar)))| {
-                if !vorticity_needed(i) {
-                    (*omega, *stretch, *curl_bar) = (Vec3::zeros(), Vec3::zeros(), Vec3::zeros());
+            .for_each(|(i, (omega, (next, l)))| {
+                if !measured(i) {
+                    (*omega, *next, *l) = (Vec3::zeros(), Vec3::zeros(), Vec3::zeros());
                     return;
                 }
                 let (ui, ai) = (u[i], a[i]);
-                let r = nb.fluid.range(i);
-                let pairs = nb.fluid.indices[r.clone()].iter().zip(&nb.fluid.gradients[r]);
-                if !measured(i) {
-                    // Only curl(u(n)), for a neighbour's Laplacian: the six off-diagonal sums
-                    // of `G_u` in the same order as below, so the same bits.
-                    let (mut zy, mut yz, mut xz, mut zx, mut yx, mut xy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-                    let mut add = |du: Vec3, g: &Vec3| {
-                        zy += du.z * g.y;
-                        yz += du.y * g.z;
-                        xz += du.x * g.z;
-                        zx += du.z * g.x;
-                        yx += du.y * g.x;
-                        xy += du.x * g.y;
-                    };
-                    for (&j, g) in pairs {
-                        let j = j as usize;
-                        add((u[j] - ui) * vol[j], g);
-                    }
-                    for k in nb.boundary.range(i) {
-                        let b = nb.boundary.indices[k] as usize;
-                        add(
-                            (walls.values[b] - ui) * walls.tangential_volume(b),
-                            &nb.boundary.gradients[k],
-                        );
-                    }
-                    (*omega, *stretch, *curl_bar) =
-                        (Vec3::new(zy - yz, xz - zx, yx - xy), Vec3::zeros(), Vec3::zeros());
-                    return;
-                }
-                let (mut gu, mut ga) = (Mat3::zeros(), Mat3::zeros());
-                for (&j, g) in pairs {
-                    let j = j as usize;
-                    let du = (u[j] - ui) * vol[j];
-                    let da = (a[j] - ai) * vol[j];
-                    gu += du * g.transpose();
-                    ga += da * g.transpose();
-                }
+                let sums = match avx2 {
+                    #[cfg(all(target_arch = "x86_64", not(feature = "f64")))]
+                    // SAFETY: an `Avx2` exists only when the CPU reports AVX2
+                    // (`Avx2::detect`).
+                    Some(_proof) => unsafe { fluid_pair_sums_avx2(i, &pairs) },
+                    _ => fluid_pair_sums(i, &pairs),
+                };
+                let mut gu = sums.velocity_gradient();
+                let ga = sums.acceleration_gradient();
+                let lap = sums.laplacian;
                 let mut wall_sum = Vec3::zeros();
                 for k in nb.boundary.range(i) {
                     let b = nb.boundary.indices[k] as usize;
@@ -230,30 +338,11 @@ impl VorticityLoss {
                     wall_sum += g * tv;
                 }
                 let w = axial(&gu);
-                *omega = w;
                 let grad_u_bar: Mat3 = gu + (ga - ai * wall_sum.transpose()) * dt;
-                *stretch = grad_u_bar * w;
-                *curl_bar = w + axial(&ga) * dt;
-            });
-
-        // Pass 2: lap(omega_n) (sph-core's `laplacian_at`), and with it, per particle,
-        // omega_next = omega_n + dt ((grad u_bar) omega_n + nu lap omega_n) and the loss
-        // omega_next - curl(u_bar).
-        let omega = &self.omega_n;
-        let h = kernel.support_radius();
-        self.omega_next
-            .par_iter_mut()
-            .zip(self.loss.par_iter_mut())
-            .enumerate()
-            .for_each(|(i, (next, l))| {
-                if !measured(i) {
-                    (*next, *l) = (Vec3::zeros(), Vec3::zeros());
-                    return;
-                }
-                let lap = laplacian_at(i, fluid, nb, omega, h);
-                // `next` holds the stretching term and `l` curl(u_bar) until overwritten.
-                let (stretching, curl_bar) = (*next, *l);
-                *next = omega[i] + (stretching + lap * viscosity_m2_s) * dt;
+                let stretching = grad_u_bar * w;
+                let curl_bar = w + axial(&ga) * dt;
+                *omega = w;
+                *next = w + (stretching + lap * LAPLACIAN_FACTOR * viscosity_m2_s) * dt;
                 *l = *next - curl_bar;
             });
         &self.loss
@@ -460,11 +549,11 @@ mod tests {
         }
     }
 
-    /// The fused passes give the separate operators' values (curl, gradient and Laplacian of
+    /// The fused pass gives the separate operators' values (curl, gradient and Laplacian of
     /// sph-core, combined as Eqs. (18) to (22) say) to round-off, on a field with no symmetry
     /// beside a moving wall.
     #[test]
-    fn fused_passes_equal_the_separate_operators() {
+    fn fused_pass_equals_the_separate_operators() {
         use sph_core::operators::{gradient, laplacian};
         let (f, mut boundary, nb, kernel) = over_a_plate(0.01);
         for (k, vb) in boundary.velocities.iter_mut().enumerate() {
@@ -509,10 +598,9 @@ mod tests {
         );
     }
 
-    /// Measured in a region around a few flagged particles, the loss, `omega_n` and
-    /// `omega_next` are those of the full measurement, bit for bit, where the region says
-    /// (the loss on the flagged particles and their neighbours, `omega_n` one ring further),
-    /// zero elsewhere; the projected re-measurement keeps the loss inside the region only.
+    /// Measured in a region around a few flagged particles (the flagged particles and their
+    /// neighbours), the loss, `omega_n` and `omega_next` are those of the full measurement,
+    /// bit for bit, there, and zero elsewhere; the projected re-measurement keeps the loss inside the region only.
     #[test]
     fn the_loss_around_flagged_particles_is_the_full_loss_there() {
         let (f, mut boundary, nb, kernel) = over_a_plate(0.01);
@@ -545,12 +633,7 @@ mod tests {
                     "{i}"
                 );
             } else {
-                assert_eq!((l, p), (Vec3::zeros(), Vec3::zeros()), "{i}");
-                if near(i, &in_region) {
-                    assert_eq!(w, full.vorticity()[i], "omega_n on the second ring at {i}");
-                } else {
-                    assert_eq!(w, Vec3::zeros(), "{i}");
-                }
+                assert_eq!((l, w, p), (Vec3::zeros(), Vec3::zeros(), Vec3::zeros()), "{i}");
             }
         }
         // Against a later velocity field, in the region only.
@@ -590,5 +673,98 @@ mod tests {
         let old = with_walls.iter().fold(0.0 as Real, |m, c| m.max(c.norm()));
         eprintln!("still water beside a wall: largest loss {worst:e} 1/s; the removed wall term {old} 1/s");
         assert!(old > 0.1, "the wall term the fix removes: {old} 1/s");
+    }
+
+    /// In a step the Laplacian reads `fluid.vorticity`: the curl the simulation measured
+    /// gives `compute_from`'s bits (which measures the curl itself, as it does when the field
+    /// is missing), and another field changes the loss by exactly its Laplacian's share.
+    #[test]
+    fn in_a_step_the_laplacian_reads_the_fluids_vorticity() {
+        use sph_core::StepContext;
+        use sph_core::operators::laplacian;
+        use sph_core::pair_sums::{PairSums, measure_vorticity_and_pair_sums};
+        let (mut f, mut boundary, nb, kernel) = over_a_plate(0.01);
+        for vb in boundary.velocities.iter_mut() {
+            *vb = Vec3::new(0.1, 0.0, -0.05);
+        }
+        let n = f.len();
+        f.velocities = varied_field(n, [0.7, 0.3, 1.1], 0.5);
+        f.accelerations = f
+            .velocities
+            .iter()
+            .map(|u| Vec3::new(u.y, -u.x, 0.3 * u.z) * 2.0)
+            .collect();
+        let (v, a) = (f.velocities.clone(), f.accelerations.clone());
+        let (dt, nu): (Real, Real) = (2e-3, 1e-3);
+        let mut reference = VorticityLoss::new();
+        let want = reference
+            .compute_from(&f, &boundary, &nb, &kernel, &v, &a, dt, nu)
+            .to_vec();
+        let mut measured = Vec::new();
+        measure_vorticity_and_pair_sums(&f, &boundary, &nb, &mut measured, &mut PairSums::default());
+        let run = |f: &mut Fluid, field: Vec<Vec3>| {
+            f.vorticity = field;
+            let ctx = StepContext {
+                fluid: f,
+                boundary: &boundary,
+                neighbors: &nb,
+                kernel: &kernel,
+                pair_sums: None,
+                dt,
+                time_s: 0.0,
+                step: 0,
+                gravity_m_s2: Vec3::zeros(),
+                viscosity_m2_s: nu,
+            };
+            VorticityLoss::new().compute(&ctx).to_vec()
+        };
+        assert_eq!(run(&mut f, measured.clone()), want, "the simulation's curl");
+        assert_eq!(run(&mut f, Vec::new()), want, "no field: measured here");
+        let doubled: Vec<Vec3> = measured.iter().map(|w| w * 2.0).collect();
+        let got = run(&mut f, doubled);
+        let mut lap = vec![Vec3::zeros(); n];
+        laplacian(&f, &nb, &measured, kernel.support_radius(), &mut lap);
+        let scale = lap.iter().fold(0.0 as Real, |m, l| m.max(l.norm())) * nu * dt;
+        assert!(scale > 0.0);
+        for i in 0..n {
+            let expected = want[i] + lap[i] * (nu * dt);
+            assert!(
+                (got[i] - expected).norm() <= 1e-3 * scale,
+                "{i}: {:?} vs {expected:?}",
+                got[i]
+            );
+        }
+    }
+
+    /// The AVX2 build of the pair sums gives the portable build's bits (no fused
+    /// multiply-adds), on a field with no symmetry.
+    #[cfg(all(target_arch = "x86_64", not(feature = "f64")))]
+    #[test]
+    fn the_avx2_pair_sums_equal_the_portable_bits() {
+        let Some(_proof) = Avx2::detect() else {
+            eprintln!("no AVX2 here (or SPH_DISABLE_SIMD set): nothing to compare");
+            return;
+        };
+        let (f, nb, kernel) = lattice(8);
+        let v = varied_field(f.len(), [0.9, 0.4, 1.3], 0.7);
+        let a = varied_field(f.len(), [0.2, 1.7, 0.6], 2.0);
+        let w = varied_field(f.len(), [1.1, 0.3, 0.8], 1.5);
+        let eps2 = 0.01 * kernel.support_radius() * kernel.support_radius();
+        let inputs = PairInputs {
+            nb: &nb,
+            u: &v,
+            a: &a,
+            x: &f.positions,
+            vol: &f.volumes,
+            field: &w,
+            eps2,
+        };
+        for i in 0..f.len() {
+            let portable = fluid_pair_sums(i, &inputs);
+            // SAFETY: `Avx2::detect` answered `Some`, so the CPU supports AVX2.
+            let vector = unsafe { fluid_pair_sums_avx2(i, &inputs) };
+            assert_eq!(portable.rows, vector.rows, "gradients at {i}");
+            assert_eq!(portable.laplacian, vector.laplacian, "Laplacian at {i}");
+        }
     }
 }
