@@ -253,7 +253,6 @@ impl VorticityLoss {
 
     /// The one pass over the pairs. `vorticity` is `curl(velocities)` on every fluid
     /// particle, read by the Laplacian; with `None` it is measured first (sph-core's `curl`).
-    #[allow(clippy::too_many_arguments)]
     fn compute_with(
         &mut self,
         fluid: &Fluid,
