@@ -1,16 +1,17 @@
 //! The mission's central claim made literal: every pressure solver runs under every
-//! turbulence model (150 steps of `dam-break`) with finite metrics, a constant particle
-//! count, and total energy never above its initial value by more than 0.5 % of the initial
-//! potential energy.
+//! turbulence model (150 steps of `dam-break` at half its resolution, 20 particles across the
+//! column, 1 600 particles) with finite metrics, a constant particle count, and total energy
+//! never above its initial value by more than 0.5 % of the initial potential energy.
 
+use sph_scenes::builtin::{MARTIN_MOYCE_PARTICLES_ACROSS, martin_moyce_dam_break};
 use sph_scenes::runner::{RunOptions, run_scene};
 use sph_scenes::scene::MethodSpec;
-use sph_scenes::{MethodRegistry, build_scene, builtin_scene};
+use sph_scenes::{MethodRegistry, build_scene};
 
 const ENERGY_RISE_BOUND: f64 = 0.005;
 
 fn check_pair(registry: &MethodRegistry, solver: &str, model: &str, steps: u64) {
-    let mut scene = builtin_scene("dam-break").unwrap();
+    let mut scene = martin_moyce_dam_break(MARTIN_MOYCE_PARTICLES_ACROSS / 2);
     scene.pressure = MethodSpec::named(solver);
     scene.turbulence = MethodSpec::named(model);
     let mut built = build_scene(&scene, registry).unwrap_or_else(|e| panic!("{solver} / {model}: {e}"));

@@ -25,8 +25,17 @@ fn registry() -> MethodRegistry {
     registry
 }
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let registry = registry();
+/// What the example shows, measured: the registered model runs from scene data, acts (the
+/// kinetic energy after `steps` steps of `dam-break` with the drag, and without it, J/kg) and
+/// exports its field.
+struct DragOutcome {
+    steps: u64,
+    with_drag_j_kg: f64,
+    without_j_kg: f64,
+    field_exported: bool,
+}
+
+fn run_with_and_without_drag(registry: &MethodRegistry, steps: u64) -> Result<DragOutcome, Box<dyn std::error::Error>> {
     // Selected from scene data exactly like a built-in model.
     let mut scene = builtin_scene("dam-break").ok_or("no dam-break scene")?;
     scene.turbulence = MethodSpec::named("linear_drag");
@@ -34,20 +43,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .turbulence
         .params
         .insert("rate_per_s".into(), serde_json::json!(5.0));
-    let mut with_drag = build_scene(&scene, &registry)?;
+    let mut with_drag = build_scene(&scene, registry)?;
     scene.turbulence = MethodSpec::named("none");
-    let mut without = build_scene(&scene, &registry)?;
-    let opts = RunOptions::in_memory(f64::INFINITY, Some(60));
+    let mut without = build_scene(&scene, registry)?;
+    let opts = RunOptions::in_memory(f64::INFINITY, Some(steps));
     let a = run_scene(&mut with_drag, &opts, |_, _| {})?;
     let b = run_scene(&mut without, &opts, |_, _| {})?;
+    Ok(DragOutcome {
+        steps: a.steps,
+        with_drag_j_kg: a.last.kinetic_energy,
+        without_j_kg: b.last.kinetic_energy,
+        field_exported: with_drag.simulation.fluid.fields.find("drag_work").is_some(),
+    })
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let registry = registry();
+    let out = run_with_and_without_drag(&registry, 60)?;
     println!(
         "linear_drag: kinetic energy after {} steps {:.4e} J/kg (without: {:.4e} J/kg); field drag_work exported: {}",
-        a.steps,
-        a.last.kinetic_energy,
-        b.last.kinetic_energy,
-        with_drag.simulation.fluid.fields.find("drag_work").is_some()
+        out.steps, out.with_drag_j_kg, out.without_j_kg, out.field_exported
     );
-    if a.last.kinetic_energy >= b.last.kinetic_energy {
+    if out.with_drag_j_kg >= out.without_j_kg {
         return Err("the drag model did not act".into());
     }
     // The same registry drives the whole `sph` program when arguments are given:
@@ -60,4 +77,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
     }
     Ok(())
+}
+
+/// `cargo test` runs this (the example is built with `test = true`): the downstream model is
+/// found by name, acts and exports its field.
+#[test]
+fn the_registered_model_runs_acts_and_exports_its_field() {
+    let out = run_with_and_without_drag(&registry(), 30).unwrap();
+    assert_eq!(out.steps, 30);
+    assert!(out.field_exported, "drag_work is not exported");
+    assert!(
+        out.with_drag_j_kg < out.without_j_kg,
+        "the drag did not act: {} J/kg with it, {} without",
+        out.with_drag_j_kg,
+        out.without_j_kg
+    );
 }
