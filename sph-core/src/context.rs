@@ -27,7 +27,10 @@ pub struct StepContext<'a> {
     /// the caller measured them; `None` leaves a solver to take its own sums. They stay those
     /// of `u(n)` through the step: read the velocity sums only before the velocities change.
     /// The gradient sums depend on the positions and pair lists alone, which do not change
-    /// before the advance, so they hold for the whole step.
+    /// before the advance, so they hold for the whole step. `Some` also says that
+    /// `fluid.vorticity` is the step's starting curl, measured in the same pass
+    /// ([`crate::pair_sums::measure_vorticity_and_pair_sums`]); with `None` a model must not
+    /// take it for that (sph-turbulence's vorticity loss then measures the curl itself).
     pub pair_sums: Option<&'a PairSums>,
     /// The time step (s): the previous step's during `prepare` and `correct_divergence`, this
     /// step's from the time-step choice on.

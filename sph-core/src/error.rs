@@ -46,7 +46,7 @@ pub enum SimError {
         time_s: Real,
     },
     /// A fluid particle moves faster than anything in the scene can drive it: the run is
-    /// exploding ([`crate::SimulationConfig::max_speed_m_s`]).
+    /// exploding ([`crate::SimulationConfig::speed_bound_factor`]).
     #[error(
         "fluid particle {particle} (id {id}) at {position_m:?} m moves at {speed_m_s} m/s, above the \
          scene's bound of {bound_m_s} m/s, at step {step}, t = {time_s} s: the run diverged (a smaller \

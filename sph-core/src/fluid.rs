@@ -29,7 +29,8 @@ pub struct Fluid {
     /// next step starts with; what `vorticity_mean` averages and what the particle files carry
     /// as `vorticity`. During a step it still holds that curl of the step's starting state
     /// (under DFSPH, of the velocities before the divergence solve); a turbulence model's
-    /// `observe` may read it (sph-turbulence's vorticity loss does).
+    /// `observe` may read it when the [`StepContext`](crate::StepContext) carries the step's
+    /// pair sums (sph-turbulence's vorticity loss does).
     pub vorticity: Vec<Vec3>,
     /// Extra named per-particle state registered by solvers and models.
     pub fields: FieldStore,

@@ -97,7 +97,7 @@ impl NearestSampleCells {
     ///
     /// `mean_cell_volume_m3` is the fluid's volume per sample (`V0 N_f / N`); the sample
     /// grid's cells are about its cube root, so that a splash far from the bulk coarsens the
-    /// grid no more than [`MAX_CELLS_PER_AXIS`] requires.
+    /// grid no more than `MAX_CELLS_PER_AXIS` requires.
     pub fn assign(&mut self, positions: &[Vec3], samples: &[u32], mean_cell_volume_m3: Real) {
         let n = positions.len();
         self.nearest.resize(n, 0);

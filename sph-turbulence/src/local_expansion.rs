@@ -34,7 +34,7 @@
 //!   tree code's expansion at the same `theta`, and the first neglected term is at most about
 //!   `4 (theta / 2)^3` of that vortex's field (the worst direction; 0.13 at `theta` = 0.6, the
 //!   error of the sum being far smaller, below). A vortex within 10 um of a box centre is
-//!   always near. A box of at most [`GROUP`] targets is summed exactly (the expansion would
+//!   always near. A box of at most `GROUP` (8) targets is summed exactly (the expansion would
 //!   cost more than it saves).
 //! - **Defaults**, measured against `DirectSummation` in f32 (`tests/fast_biot_savart.rs`,
 //!   and the measurement there): `theta = 0.6`, at most 128 targets per box. On random
@@ -43,7 +43,7 @@
 //!   benchmark) take 0.52 of the direct sum's time, 2 373 vortices 0.32 (one run; the tables
 //!   in `docs/methods.md` section 10.4).
 //! - **Determinism**: the boxes follow from the target set alone, each box sums in a fixed
-//!   order, and work items of up to [`BOXES_PER_TASK`] boxes' worth of targets run in
+//!   order, and work items of up to `BOXES_PER_TASK` (8) boxes' worth of targets run in
 //!   parallel, so the result is the same for any thread count. The portable, AVX2 and AVX-512
 //!   builds are the same source without fused multiply-adds: the same bits.
 //! - **No allocation** once the buffers have grown: the per-item buffers of near vortices,

@@ -77,10 +77,9 @@ impl McvsphParams {
 #[serde(rename_all = "snake_case")]
 pub enum LossMeasurement {
     /// At the samples and their fluid neighbours, the support of the smoothing of Eq. (28),
-    /// which is all the correction reads ([`sph_core`]'s curl on one more ring of
-    /// neighbours, for the Laplacian): the same correction as
-    /// [`Everywhere`](Self::Everywhere), bit for bit, for about half the cost at 1 % of
-    /// samples. The exported `vorticity_loss` is zero elsewhere. A sample drawn during a
+    /// which is all the correction reads: the same correction as
+    /// [`Everywhere`](Self::Everywhere), bit for bit, at about a quarter of the particles at
+    /// 1 % of samples. The exported `vorticity_loss` is zero elsewhere. A sample drawn during a
     /// step (replacing one that left the fluid, or added as the fluid grows) carries on that
     /// step only the loss of those of its neighbours that lie near other samples (usually
     /// none). With cluster strengths, which read the loss everywhere, or the

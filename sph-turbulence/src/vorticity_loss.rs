@@ -19,9 +19,9 @@
 //! sph-core's `gradient` and `curl` sum them (the curl in its `+curl` sign convention), and
 //! sph-core's Laplacian of the vorticity. The Laplacian reads the curl at the neighbours
 //! too; in a step that is `fluid.vorticity`, which the simulation measured at the end of the
-//! last step on the same pair lists (under DFSPH before the divergence solve, whose
-//! pressure-gradient correction has no curl in the continuum), so no second pass is needed
-//! (`docs/methods.md` section 10.1).
+//! last step on the same pair lists, so no second pass is needed. Under DFSPH that is the curl
+//! before the divergence solve, where the paper's `omega_n` is the curl after it: a measured
+//! departure from Alg. 1 (`docs/methods.md` section 10.1, "One pass").
 
 use sph_core::operators::{BoundaryField, LAPLACIAN_FACTOR, curl};
 use sph_core::{Avx2, Boundary, CubicSpline, Fluid, Mat3, Neighborhood, Real, StepContext, Vec3};
@@ -169,19 +169,26 @@ impl VorticityLoss {
 
     /// The loss at the time of `TurbulenceModel::observe`, when `fluid.velocities` is `u(n)`,
     /// `fluid.accelerations` holds the non-pressure accelerations and `ctx.dt` is this step's.
-    /// The Laplacian of Eq. (18) reads `fluid.vorticity`, the curl the simulation measured
-    /// at the end of the last step on this step's pair lists (the same operator, with the
-    /// walls; under DFSPH the curl of the velocities before the divergence solve).
+    /// In a simulation's step the Laplacian of Eq. (18) reads `fluid.vorticity`, the curl the
+    /// simulation measured at the end of the last step on this step's pair lists (the same
+    /// operator, with the walls; under DFSPH the curl of the velocities before the divergence
+    /// solve); see [`compute_in`](Self::compute_in) for when it does.
     pub fn compute(&mut self, ctx: &StepContext<'_>) -> &[Vec3] {
         self.compute_in(ctx, None)
     }
 
     /// [`compute`](Self::compute) in `region` only (everywhere with `None`); the region
-    /// must have been built for this step's neighbour lists. Falls back to measuring the
-    /// curl itself when `fluid.vorticity` does not have one entry per fluid particle.
+    /// must have been built for this step's neighbour lists. `fluid.vorticity` is read only
+    /// when the context carries the step's [`PairSums`](sph_core::PairSums): the simulation
+    /// measures them and the curl in one pass
+    /// ([`measure_vorticity_and_pair_sums`](sph_core::pair_sums::measure_vorticity_and_pair_sums)),
+    /// so then the field is this step's starting curl. A context without them (built by hand,
+    /// whose `fluid.vorticity` may be stale or zero), or a field without one entry per fluid
+    /// particle, makes the pass measure the curl itself.
     pub fn compute_in(&mut self, ctx: &StepContext<'_>, region: Option<&LossRegion>) -> &[Vec3] {
         let f: &Fluid = ctx.fluid;
-        let vorticity = (f.vorticity.len() == f.len()).then_some(&f.vorticity[..]);
+        let measured = ctx.pair_sums.is_some() && f.vorticity.len() == f.len();
+        let vorticity = measured.then_some(&f.vorticity[..]);
         self.compute_with(
             f,
             ctx.boundary,
@@ -297,10 +304,11 @@ impl VorticityLoss {
         #[cfg(not(all(target_arch = "x86_64", not(feature = "f64"))))]
         let _ = avx2;
 
-        // Per pair: the velocity gradient of u(n) with the walls and of a without them, as
-        // sph-core's `gradient` sums them (`sum_j V_j (A_j - A_i) (x) grad W_ij`, the walls'
-        // terms with their tangential weights), and sph-core's `laplacian_at` of the
-        // vorticity field (the same sum in the same order, so the same bits). The curls are
+        // Per pair: the velocity gradient of u(n) with the walls and of a without them, the
+        // sums of sph-core's `gradient` (`sum_j V_j (A_j - A_i) (x) grad W_ij`, the walls'
+        // terms with their tangential weights; the products in another order, so equal to
+        // round-off, not bit for bit), and sph-core's `laplacian_at` of the vorticity field
+        // (the same sum in the same order, so the same bits). The curls are
         // the gradients' antisymmetric parts (`curl_at`'s difference form is the same sum:
         // `(A_i - A_j) x g` has the components `G_zy - G_yz`, `G_xz - G_zx`, `G_yx - G_xy` of
         // `G = (A_j - A_i) g^T`), and grad(u_bar) with the walls is
@@ -674,9 +682,11 @@ mod tests {
         assert!(old > 0.1, "the wall term the fix removes: {old} 1/s");
     }
 
-    /// In a step the Laplacian reads `fluid.vorticity`: the curl the simulation measured
-    /// gives `compute_from`'s bits (which measures the curl itself, as it does when the field
-    /// is missing), and another field changes the loss by exactly its Laplacian's share.
+    /// In a step (a context with the step's pair sums) the Laplacian reads `fluid.vorticity`:
+    /// the curl the simulation measured gives `compute_from`'s bits (which measures the curl
+    /// itself, as it does when the field is missing or the context has no pair sums, so that
+    /// a stale field in a hand-built context is not read), and another field changes the
+    /// loss by exactly its Laplacian's share.
     #[test]
     fn in_a_step_the_laplacian_reads_the_fluids_vorticity() {
         use sph_core::StepContext;
@@ -700,15 +710,16 @@ mod tests {
             .compute_from(&f, &boundary, &nb, &kernel, &v, &a, dt, nu)
             .to_vec();
         let mut measured = Vec::new();
-        measure_vorticity_and_pair_sums(&f, &boundary, &nb, &mut measured, &mut PairSums::default());
-        let run = |f: &mut Fluid, field: Vec<Vec3>| {
+        let mut sums = PairSums::default();
+        measure_vorticity_and_pair_sums(&f, &boundary, &nb, &mut measured, &mut sums);
+        let run_with = |f: &mut Fluid, field: Vec<Vec3>, in_a_step: bool| {
             f.vorticity = field;
             let ctx = StepContext {
                 fluid: f,
                 boundary: &boundary,
                 neighbors: &nb,
                 kernel: &kernel,
-                pair_sums: None,
+                pair_sums: in_a_step.then_some(&sums),
                 dt,
                 time_s: 0.0,
                 step: 0,
@@ -717,8 +728,14 @@ mod tests {
             };
             VorticityLoss::new().compute(&ctx).to_vec()
         };
+        let run = |f: &mut Fluid, field: Vec<Vec3>| run_with(f, field, true);
         assert_eq!(run(&mut f, measured.clone()), want, "the simulation's curl");
         assert_eq!(run(&mut f, Vec::new()), want, "no field: measured here");
+        assert_eq!(
+            run_with(&mut f, vec![Vec3::zeros(); n], false),
+            want,
+            "a hand-built context: its (here zero) field is not read"
+        );
         let doubled: Vec<Vec3> = measured.iter().map(|w| w * 2.0).collect();
         let got = run(&mut f, doubled);
         let mut lap = vec![Vec3::zeros(); n];

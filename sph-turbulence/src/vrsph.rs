@@ -1,5 +1,5 @@
 //! Vorticity refinement, VRSPH (Liu et al., CGF 2021; `docs/methods.md` section 8): the
-//! vorticity loss of MCVSPH (Ye et al. 2024, Alg. 1; the shared [`VorticityLoss`]) is turned
+//! vorticity loss of MCVSPH (Ye et al. 2024, Alg. 1; the shared [`VorticityLoss`](crate::vorticity_loss::VorticityLoss)) is turned
 //! into a velocity through a stream function truncated to the kernel support,
 //!
 //! `psi_i = (1 / 4 pi) sum_j V_j loss_j / (|x_ij| + 0.1 h)` (fluid neighbours `j != i`, as

@@ -139,7 +139,7 @@ fn only(args: &FuzzArgs, index: u64) -> Result<bool, SceneError> {
     Ok(!outcome.is_defect())
 }
 
-/// The key path's first segment named in a message (`at \`solids[0].shape\``), or `-`.
+/// The key path's first segment named in a message (``at `solids[0].shape` ``), or `-`.
 fn key_root(message: &str) -> String {
     let Some(start) = message.find('`') else {
         return "-".into();

@@ -84,7 +84,7 @@ pub fn block_particle_count(b: &FluidBlock, particle_radius_m: Real) -> usize {
 
 /// Samples a block on a cubic lattice (see [`BlockSampling`]), centred in the box. For
 /// `volume_matched` the lattice fills the box to within a fraction of a spacing, so that a
-/// block filling a container up to its walls starts [`WALL_GAP_SPACINGS`] d from the wall
+/// block filling a container up to its walls starts [`WALL_GAP_SPACINGS`](crate::builder::WALL_GAP_SPACINGS) d from the wall
 /// particles, or slightly more (the first layer's density is that sensitive: 2.5 % of d
 /// closer reads 1.5 % above rho0).
 pub fn block_positions(b: &FluidBlock, particle_radius_m: Real) -> Vec<Vec3> {

@@ -39,7 +39,7 @@ pub struct SeedCorpus {
 }
 
 impl SeedCorpus {
-    /// Every built-in scene at a coarse radius (about [`COARSE_PARTICLES`] particles) and at
+    /// Every built-in scene at a coarse radius (about `COARSE_PARTICLES` particles) and at
     /// its default radius, the hand-made scenes, and every method of `registry` with its
     /// parameters filled in.
     pub fn new(registry: &MethodRegistry) -> Self {
