@@ -187,8 +187,7 @@ impl VorticityLoss {
     /// particle, makes the pass measure the curl itself.
     pub fn compute_in(&mut self, ctx: &StepContext<'_>, region: Option<&LossRegion>) -> &[Vec3] {
         let f: &Fluid = ctx.fluid;
-        let measured = ctx.pair_sums.is_some() && f.vorticity.len() == f.len();
-        let vorticity = measured.then_some(&f.vorticity[..]);
+        let vorticity = ctx.pair_sums.is_some().then_some(&f.vorticity[..]);
         self.compute_with(
             f,
             ctx.boundary,
@@ -259,7 +258,8 @@ impl VorticityLoss {
     }
 
     /// The one pass over the pairs. `vorticity` is `curl(velocities)` on every fluid
-    /// particle, read by the Laplacian; with `None` it is measured first (sph-core's `curl`).
+    /// particle, read by the Laplacian; with `None`, or without one entry per fluid particle,
+    /// it is measured first (sph-core's `curl`).
     fn compute_with(
         &mut self,
         fluid: &Fluid,
