@@ -11,9 +11,11 @@
 //!   system `dt^2 (a_ii p_hat_i + sigma_i) = 1 - rho_adv_i`;
 //! - two sweeps per iteration: (a) `s_i = sum_j d_ij p_j = -sum_j (V0 / rho_hat_j^2) p_hat_j ∇W_ij`;
 //!   (b) `sigma_i = sum_j V0 (s_i - d_jj p_hat_j - (s_j - d_ji p_hat_i)) . ∇W_ij + sum_b V_b s_i . ∇W_ib`.
-//!   Neighbours of neighbours enter only through the stored `s_j`: never a triple loop; the
-//!   boundary term is `s_i . sum_b V_b ∇W_ib` with the sum taken once per step, so that the
-//!   iteration sweeps the fluid pairs only (each fluid sum in the fixed four-way order of
+//!   Neighbours of neighbours enter only through the stored `s_j`: never a triple loop. With
+//!   `S_i = sum_j V0 ∇W_ij + sum_b V_b ∇W_ib`, taken once per step, (b) is regrouped as
+//!   `s_i . S_i - V0 sum_j a_j . ∇W_ij + V0^2 p_hat_i / rho_hat_i^2 sum_j |∇W_ij|^2`
+//!   (`a_j = d_jj p_hat_j + s_j`), so that the iteration sweeps the fluid pairs only, one
+//!   gathered vector per pair (each fluid sum in the fixed four-way order of
 //!   `sph_core::reduce::pair_sum`);
 //! - relaxed Jacobi: `p_hat_i <- max((1 - omega) p_hat_i + omega (1 - rho_adv_i - dt^2 sigma_i) / (a_ii dt^2), 0)`
 //!   where `|a_ii dt^2| > 1e-9`, else 0;
@@ -123,8 +125,9 @@ struct IisphScratch {
     grad_sq: Vec<Real>,
     /// `sigma_i` (1/s^2).
     sigma: Vec<Real>,
-    /// `sum_b V_b ∇W_ib` (1/m), so that the iteration's boundary term reads no pair.
-    boundary_sums: Vec<Vec3>,
+    /// `S_i = sum_j V0 ∇W_ij + sum_b V_b ∇W_ib` (1/m), so that the iteration's own and
+    /// boundary terms read no pair.
+    gradient_sums: Vec<Vec3>,
     /// The pair sums when the step context brings none (a caller outside `Simulation`).
     own_sums: PairSums,
     /// See `own_sums`.
@@ -143,7 +146,7 @@ impl IisphScratch {
         self.accel.resize(n, Vec3::zeros());
         self.grad_sq.resize(n, 0.0);
         self.sigma.resize(n, 0.0);
-        self.boundary_sums.resize(n, Vec3::zeros());
+        self.gradient_sums.resize(n, Vec3::zeros());
     }
 }
 
@@ -181,7 +184,7 @@ impl IisphSolver {
 /// The iteration over the sweeps (a) and (b) of the module docs.
 struct IisphSolve<'a> {
     nb: &'a Neighborhood,
-    boundary_sums: &'a [Vec3],
+    gradient_sums: &'a [Vec3],
     rest_volume: Real,
     dt2: Real,
     omega: Real,
@@ -200,7 +203,7 @@ struct IisphSolve<'a> {
 impl Relaxation for IisphSolve<'_> {
     fn evaluate(&mut self) -> f64 {
         let nb = self.nb;
-        let (v0, bsums) = (self.rest_volume, self.boundary_sums);
+        let (v0, own) = (self.rest_volume, self.gradient_sums);
         let (inv, d_ii, grad_sq) = (self.inv_rho_hat2, self.d_ii, self.grad_sq);
         // Sweep (a): s_i = sum_j d_ij p_j = -V0 sum_j (p_j / rho_hat_j^2) ∇W_ij, and with it the
         // acceleration of the iterate, d_ii p_i + s_i.
@@ -218,17 +221,14 @@ impl Relaxation for IisphSolve<'_> {
             });
         // Sweep (b): sigma_i, the off-diagonal part of (A p)_i:
         //   sum_j V0 (s_i - d_jj p_j - (s_j - d_ji p_i)) . ∇W_ij + sum_b V_b s_i . ∇W_ib
-        // = V0 (sum_j (s_i - a_j) . ∇W_ij + V0 p_i / rho_hat_i^2 sum_j |∇W_ij|^2) + ...,
+        // = s_i . S_i - V0 sum_j a_j . ∇W_ij + V0^2 p_i / rho_hat_i^2 sum_j |∇W_ij|^2,
         // with d_ji = V0 / rho_hat_i^2 ∇W_ij: one gathered vector per pair instead of three.
         let (s, accel) = (&*self.s, &*self.accel);
         self.sigma.par_iter_mut().enumerate().for_each(|(i, sigma)| {
-            let si = s[i];
             let r = nb.fluid.range(i);
             let (idx, grad) = (&nb.fluid.indices[r.clone()], &nb.fluid.gradients[r]);
-            let mut fluid = pair_sum(idx, grad, 0.0, |j, g| (si - accel[j]).dot(g));
-            fluid += v0 * inv[i] * p_hat[i] * grad_sq[i];
-            // sum_b V_b s_i . ∇W_ib = s_i . sum_b V_b ∇W_ib.
-            *sigma = v0 * fluid + si.dot(&bsums[i]);
+            let fluid = pair_sum(idx, grad, 0.0, |j, g| accel[j].dot(g));
+            *sigma = s[i].dot(&own[i]) - v0 * fluid + v0 * v0 * inv[i] * p_hat[i] * grad_sq[i];
         });
         let (dt2, a_ii, sigma, rho_adv) = (self.dt2, self.a_ii, &*self.sigma, self.rho_adv);
         mean_positive(p_hat.len(), |i| {
@@ -304,15 +304,15 @@ impl PressureSolver for IisphSolver {
             .zip(sc.a_ii.par_iter_mut())
             .zip(sc.rho_adv.par_iter_mut())
             .zip(sc.grad_sq.par_iter_mut())
-            .zip(sc.boundary_sums.par_iter_mut())
+            .zip(sc.gradient_sums.par_iter_mut())
             .enumerate()
-            .for_each(|(i, (((((inv, d), a), adv), gsq), bsum))| {
+            .for_each(|(i, (((((inv, d), a), adv), gsq), own))| {
                 let rho_hat = rho[i] / rho0;
                 *inv = 1.0 / (rho_hat * rho_hat);
                 let (sum_fluid, sum_sq, sum_solid) =
                     (sums.gradient[i], sums.gradient_squared[i], sums.boundary_gradient[i]);
-                *bsum = sum_solid;
                 let grad_sum = sum_fluid * v0 + sum_solid;
+                *own = grad_sum;
                 *d = -grad_sum * *inv;
                 // sum_j V0 (d_ii - d_ji) . ∇W_ij + sum_b V_b d_ii . ∇W_ib
                 //   = d_ii . (sum_j V0 ∇W_ij + sum_b V_b ∇W_ib) - V0^2 / rho_hat_i^2 sum_j |∇W_ij|^2.
@@ -336,7 +336,7 @@ impl PressureSolver for IisphSolver {
 
         let mut solve = IisphSolve {
             nb,
-            boundary_sums: &sc.boundary_sums,
+            gradient_sums: &sc.gradient_sums,
             rest_volume: v0,
             dt2: dt * dt,
             omega: self.params.relaxation_fraction,

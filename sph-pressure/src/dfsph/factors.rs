@@ -12,7 +12,9 @@ pub(crate) const MIN_FACTOR_DENOMINATOR: Real = 1.0e-5;
 /// sum: they do not move, so they contribute no second-order term. `-1 / f_i` is the diagonal
 /// of the operator `A` of [`super::jacobi`]; it depends only on the positions.
 ///
-/// Also `sum_b V_b ∇W_ib` into `boundary_sums` and the density rate
+/// Also the particle's own gradient sum `S_i = sum_j V0 ∇W_ij + sum_b V_b ∇W_ib` (1/m) into
+/// `gradient_sums` (the solves' sweeps take the particle's own terms from it,
+/// [`super::jacobi::KappaOperator`]) and the density rate
 /// `D_i = sum_j V0 (v_i - v_j) . ∇W_ij + sum_b V_b (v_i - v_b) . ∇W_ib` (1/s) into `rates`:
 /// the divergence solve's source. All come per particle from the [`PairSums`] of the lists and
 /// velocities (measured by the simulation with the vorticity at the end of the last step, one
@@ -23,19 +25,18 @@ pub(crate) fn factors_and_rates_from_sums(
     sums: &PairSums,
     rest_volume: Real,
     out: &mut [Real],
-    boundary_sums: &mut [Vec3],
+    gradient_sums: &mut [Vec3],
     rates: &mut [Real],
 ) {
     let v0 = rest_volume;
     out.par_iter_mut()
-        .zip(boundary_sums.par_iter_mut())
+        .zip(gradient_sums.par_iter_mut())
         .zip(rates.par_iter_mut())
         .enumerate()
-        .for_each(|(i, ((f, bsum), rate_i))| {
-            let solid = sums.boundary_gradient[i];
-            *bsum = solid;
+        .for_each(|(i, ((f, gsum), rate_i))| {
             *rate_i = v0 * sums.velocity_difference[i] + sums.boundary_velocity_difference[i];
-            let sum = sums.gradient[i] * v0 + solid;
+            let sum = sums.gradient[i] * v0 + sums.boundary_gradient[i];
+            *gsum = sum;
             let denominator = sum.norm_squared() + v0 * v0 * sums.gradient_squared[i];
             *f = if denominator > MIN_FACTOR_DENOMINATOR {
                 1.0 / denominator

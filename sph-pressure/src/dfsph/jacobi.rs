@@ -24,6 +24,18 @@
 //! `kappa_i <- max(kappa_i - omega (s_i - tau (A kappa)_i) f_i / tau, 0)`, and the error is
 //! `mean_i max(tau (A kappa)_i - s_i, 0)`: the compression (or compression rate) left after the
 //! pressure acceleration is applied.
+//!
+//! The sweeps take each particle's own terms out of the pair loop. With
+//! `S_i = sum_j V0 ∇W_ij + sum_b V_b ∇W_ib` (the step's gradient sums, constant through both
+//! solves),
+//!
+//! ```text
+//! a_i(kappa)  = -(kappa_i S_i + V0 sum_j kappa_j ∇W_ij)
+//! (A kappa)_i = a_i . S_i - V0 sum_j a_j . ∇W_ij
+//! ```
+//!
+//! are the same sums regrouped, so that a pair costs a gathered value times its gradient
+//! without a difference (the sums agree to rounding, not bit for bit).
 
 use crate::advection::DensityRate;
 use crate::iteration::{Relaxation, mean_positive};
@@ -55,8 +67,9 @@ impl std::ops::AddAssign for Pair {
 pub(crate) struct KappaOperator<'a> {
     /// Pair lists with cached gradients.
     pub neighbors: &'a Neighborhood,
-    /// `sum_b V_b grad W_ib` per particle, computed once per step with the factors.
-    pub boundary_sums: &'a [Vec3],
+    /// `S_i = sum_j V0 grad W_ij + sum_b V_b grad W_ib` per particle (1/m), computed once per
+    /// step with the factors.
+    pub gradient_sums: &'a [Vec3],
     /// The fluid's rest volume `V0` (m^3).
     pub rest_volume: Real,
 }
@@ -65,28 +78,26 @@ impl KappaOperator<'_> {
     /// `out_i = a_i(kappa)`, the pressure acceleration of the module docs (m/s^2).
     pub fn pressure_accelerations(&self, kappa: &[Real], out: &mut [Vec3]) {
         let nb = self.neighbors;
-        let bsums = self.boundary_sums;
+        let own = self.gradient_sums;
         let v0 = self.rest_volume;
         out.par_iter_mut().enumerate().for_each(|(i, a)| {
-            let ki = kappa[i];
             let r = nb.fluid.range(i);
             let (idx, grad) = (&nb.fluid.indices[r.clone()], &nb.fluid.gradients[r]);
-            let fluid = pair_sum(idx, grad, Vec3::zeros(), |j, g| g * (ki + kappa[j]));
-            *a = -(fluid * v0 + bsums[i] * ki);
+            let fluid = pair_sum(idx, grad, Vec3::zeros(), |j, g| g * kappa[j]);
+            *a = -(own[i] * kappa[i] + fluid * v0);
         });
     }
 
     /// `out_i = (A kappa)_i` from the accelerations `a = a(kappa)` (1/s^2).
     pub fn apply(&self, accel: &[Vec3], out: &mut [Real]) {
         let nb = self.neighbors;
-        let bsums = self.boundary_sums;
+        let own = self.gradient_sums;
         let v0 = self.rest_volume;
         out.par_iter_mut().enumerate().for_each(|(i, o)| {
-            let ai = accel[i];
             let r = nb.fluid.range(i);
             let (idx, grad) = (&nb.fluid.indices[r.clone()], &nb.fluid.gradients[r]);
-            let fluid = pair_sum(idx, grad, 0.0, |j, g| (ai - accel[j]).dot(g));
-            *o = v0 * fluid + ai.dot(&bsums[i]);
+            let fluid = pair_sum(idx, grad, 0.0, |j, g| accel[j].dot(g));
+            *o = accel[i].dot(&own[i]) - v0 * fluid;
         });
     }
 }
@@ -117,7 +128,7 @@ impl KappaOperator<'_> {
         source: &mut [Real],
     ) {
         let nb = self.neighbors;
-        let bsums = self.boundary_sums;
+        let own = self.gradient_sums;
         let v0 = self.rest_volume;
         let v = src.rate.velocities;
         let (rho, rho0, dt) = (src.densities, src.rest_density, src.dt);
@@ -129,10 +140,10 @@ impl KappaOperator<'_> {
                 let r = nb.fluid.range(i);
                 let (idx, grad) = (&nb.fluid.indices[r.clone()], &nb.fluid.gradients[r]);
                 let [fluid, fluid_rate] = pair_sum(idx, grad, Pair([0.0; 2]), |j, g| {
-                    Pair([(ai - accel[j]).dot(g), (vi - v[j]).dot(g)])
+                    Pair([accel[j].dot(g), (vi - v[j]).dot(g)])
                 })
                 .0;
-                *o = v0 * fluid + ai.dot(&bsums[i]);
+                *o = ai.dot(&own[i]) - v0 * fluid;
                 *s = 1.0 - (rho[i] / rho0 + dt * (v0 * fluid_rate + src.rate.boundary_term(i)));
             });
     }

@@ -108,7 +108,7 @@ pub(crate) fn solve_kappa(
     let mut solve = KappaSolve {
         op: KappaOperator {
             neighbors: ctx.neighbors,
-            boundary_sums: &scratch.boundary_sums,
+            gradient_sums: &scratch.gradient_sums,
             rest_volume: v0,
         },
         source: &mut scratch.source,

@@ -156,8 +156,9 @@ impl DfsphFields {
 pub(crate) struct DfsphScratch {
     /// The factors `f_i` of this step (m^2).
     pub factors: Vec<Real>,
-    /// `sum_b V_b grad W_ib` of this step (1/m), constant through both solves.
-    pub boundary_sums: Vec<Vec3>,
+    /// `sum_j V0 grad W_ij + sum_b V_b grad W_ib` of this step (1/m), constant through both
+    /// solves.
+    pub gradient_sums: Vec<Vec3>,
     /// The density rate of `u(n)` (1/s), measured in the pass of the factors: the divergence
     /// source.
     pub rates: Vec<Real>,
@@ -247,11 +248,11 @@ impl PressureSolver for DfsphSolver {
         self.divergence_ran = false;
         let n = ctx.fluid.len();
         self.scratch.factors.resize(n, 0.0);
-        self.scratch.boundary_sums.resize(n, Vec3::zeros());
+        self.scratch.gradient_sums.resize(n, Vec3::zeros());
         self.scratch.rates.resize(n, 0.0);
         let DfsphScratch {
             factors,
-            boundary_sums,
+            gradient_sums,
             rates,
             own_sums,
             own_vorticity,
@@ -264,7 +265,7 @@ impl PressureSolver for DfsphSolver {
                 &*own_sums
             }
         };
-        factors::factors_and_rates_from_sums(sums, ctx.fluid.rest_volume(), factors, boundary_sums, rates);
+        factors::factors_and_rates_from_sums(sums, ctx.fluid.rest_volume(), factors, gradient_sums, rates);
         self.rates_fresh = true;
         Ok(())
     }

@@ -336,7 +336,7 @@ fn prepare_measures_the_density_rate_with_or_without_the_simulations_sums() {
     from_sums.prepare(&mut ctx).unwrap();
     let (a, b) = (&own.scratch, &from_sums.scratch);
     assert_eq!(a.factors, b.factors);
-    assert_eq!(a.boundary_sums, b.boundary_sums);
+    assert_eq!(a.gradient_sums, b.gradient_sums);
     assert_eq!(a.rates, b.rates);
     let rate = DensityRate::new(
         &case.neighbors,
