@@ -85,6 +85,13 @@ impl UniformGrid {
         &self.sorted
     }
 
+    /// The linear cell key of each point (`x + nx (y + ny z)` of its clamped cell), the key
+    /// [`sorted`](Self::sorted) is ordered by.
+    #[inline]
+    pub fn point_keys(&self) -> &[u32] {
+        &self.keys
+    }
+
     /// The integer cell coordinates of `p`, unclamped (may lie outside the grid).
     #[inline]
     pub fn raw_coords(&self, p: &Vec3) -> [i64; 3] {

@@ -5,9 +5,9 @@
 //!
 //! Built in parallel without locks over fixed chunks of particles; each particle's list is in
 //! the fixed order of [`UniformGrid::for_each_candidate`], so the result is the same for any
-//! thread count. The queries are visited in the fluid grid's cell order, so that the
-//! particles of one cell share one gather of their candidates, and the distance test runs
-//! eight candidates at a time ([`crate::candidates`]).
+//! thread count. The queries are taken in waves of consecutive chunks, each chunk's particles
+//! in the order of their cells, so that the particles of one cell share one gather of their
+//! candidates, and the distance test runs eight candidates at a time ([`crate::candidates`]).
 
 use crate::candidates::{CandidateBlock, select_within};
 use crate::grid::UniformGrid;
@@ -19,9 +19,13 @@ use rayon::prelude::*;
 /// Particles per work chunk of the build.
 const CHUNK: usize = 256;
 
-/// Chunks per parallel job of the build's pass 1: the jobs' chunks share one candidate
-/// buffer (about 20 kB), so that it costs about 10 bytes per particle instead of 80.
-const CHUNKS_PER_JOB: usize = 8;
+/// Chunks per wave of the build: pass 1, the offsets and pass 2 run wave by wave, so that
+/// pass 1's found lists (4 bytes per pair) exist for one wave of 4 096 particles at a time,
+/// not for the whole fluid (about 150 bytes per fluid particle when they did). Measured on
+/// `dam-break-cube` (`docs/architecture.md` section 3): waves of 8 chunks made the neighbour
+/// phase about 4 % slower (the threads wait at the end of each wave's passes), waves of 16
+/// and 64 within 1 % of the whole-fluid build.
+const WAVE_CHUNKS: usize = 16;
 
 /// CSR neighbour lists with cached kernel values and gradients.
 ///
@@ -81,11 +85,18 @@ impl PairList {
 /// The lists that pass 1 of the build found for one chunk, which pass 2 copies into place.
 #[derive(Clone, Debug, Default)]
 struct ChunkScratch {
+    /// The chunk's runs of consecutive particles in one cell, in the order of their cells:
+    /// `cell key << 32 | first index`.
+    walk: Vec<u64>,
+    /// The lists, in the order of `walk`.
     found: Vec<u32>,
-    counts: Vec<u32>,
+    /// Where particle `lo + k`'s list starts in `found` (`lo` the chunk's first particle).
+    start: Vec<u32>,
+    /// The length of particle `lo + k`'s list.
+    count: Vec<u32>,
 }
 
-/// The candidate buffers of one job of pass 1 (reused from chunk to chunk).
+/// The candidate buffers of one chunk of a wave in pass 1 (reused from wave to wave).
 #[derive(Clone, Debug, Default)]
 struct SearchScratch {
     candidates: CandidateBlock,
@@ -105,7 +116,6 @@ pub struct Neighborhood {
     boundary_grid_valid: bool,
     scratch: Vec<ChunkScratch>,
     search: Vec<SearchScratch>,
-    sources: ListSources,
 }
 
 impl Neighborhood {
@@ -140,188 +150,250 @@ impl Neighborhood {
         // candidates too.
         let anchor = (!boundary.is_empty()).then(|| (self.boundary_grid.origin(), self.boundary_grid.cell_size()));
         self.fluid_grid.build_anchored(fluid, h, anchor);
-        let chunks = fluid.len().div_ceil(CHUNK);
-        if self.scratch.len() < chunks {
-            self.scratch.resize_with(chunks, ChunkScratch::default);
+        let wave = fluid.len().div_ceil(CHUNK).min(WAVE_CHUNKS);
+        if self.scratch.len() < wave {
+            self.scratch.resize_with(wave, ChunkScratch::default);
         }
-        let jobs = chunks.div_ceil(CHUNKS_PER_JOB);
-        if self.search.len() < jobs {
-            self.search.resize_with(jobs, SearchScratch::default);
+        if self.search.len() < wave {
+            self.search.resize_with(wave, SearchScratch::default);
         }
-        let order = self.fluid_grid.sorted();
+        let keys = self.fluid_grid.point_keys();
         build_pairs(
             &mut self.fluid,
             &self.fluid_grid,
             fluid,
-            order,
+            keys,
             fluid,
             true,
             kernel,
-            &mut self.scratch[..chunks],
-            &mut self.search[..jobs],
-            &mut self.sources,
+            &mut self.scratch[..wave],
+            &mut self.search[..wave],
         );
         build_pairs(
             &mut self.boundary,
             &self.boundary_grid,
             fluid,
-            order,
+            keys,
             boundary,
             false,
             kernel,
-            &mut self.scratch[..chunks],
-            &mut self.search[..jobs],
-            &mut self.sources,
+            &mut self.scratch[..wave],
+            &mut self.search[..wave],
         );
     }
 }
 
-/// Where each query particle's list sits in the chunk buffers of pass 1.
-#[derive(Clone, Debug, Default)]
-struct ListSources {
-    /// The chunk holding particle `i`'s list.
-    chunk: Vec<u32>,
-    /// The list's start within that chunk's `found`.
-    start: Vec<u32>,
-    /// The list's length.
-    count: Vec<u32>,
-}
-
 /// Pair lists from each `query` point to the `points` (indexed by `grid`) within `h`.
 ///
-/// Pass 1 walks the queries in `order` (the fluid grid's cell order), so that all the
-/// particles of one cell share one gather of candidates however far the particles have moved
-/// since the last reorder; pass 2 writes each particle's list into the CSR arrays in particle
-/// order and caches W and grad W. Each list is in the fixed candidate order of its cell, so the
-/// result does not depend on `order` or on the thread count.
+/// The queries are taken in waves of [`WAVE_CHUNKS`] chunks of [`CHUNK`] consecutive
+/// particles, so that pass 1's buffers hold one wave's lists, whatever the particle count.
+/// Pass 1 walks each chunk's particles in the order of their cells (`query_keys`, the fluid
+/// grid's cell keys), so that the particles of one cell share one gather of candidates however
+/// far they have moved since the last reorder; then the wave's offsets are summed, and pass 2
+/// writes each particle's list into the CSR arrays in particle order and caches W and grad W.
+/// Each list is in the fixed candidate order of its cell, so the result does not depend on
+/// the walk or on the thread count.
+#[allow(clippy::too_many_arguments)]
 fn build_pairs(
     out: &mut PairList,
     grid: &UniformGrid,
     query: &[Vec3],
-    order: &[u32],
+    query_keys: &[u32],
     points: &[Vec3],
     exclude_self: bool,
     kernel: &CubicSpline,
     scratch: &mut [ChunkScratch],
     search: &mut [SearchScratch],
-    sources: &mut ListSources,
 ) {
     let n = query.len();
-    debug_assert_eq!(order.len(), n);
+    debug_assert_eq!(query_keys.len(), n);
     let h = kernel.support_radius();
     let h2 = h * h;
-
-    // Pass 1: candidate gather (once per cell) and distance test, into per-chunk buffers.
     let avx2 = Avx2::detect();
-    scratch
-        .par_chunks_mut(CHUNKS_PER_JOB)
-        .zip(search.par_iter_mut())
-        .enumerate()
-        .for_each(|(job, (chunks, q))| {
-            q.candidates.reserve(1024);
-            if q.selected.len() < 1024 {
-                q.selected.resize(1024, 0);
-            }
-            for (k, s) in chunks.iter_mut().enumerate() {
-                let lo = (job * CHUNKS_PER_JOB + k) * CHUNK;
-                let hi = (lo + CHUNK).min(n);
-                s.found.clear();
-                s.counts.clear();
-                // Capacity up front, so that the buffers do not grow once the step is warm.
-                if s.found.capacity() < 48 * CHUNK {
-                    s.found.reserve(48 * CHUNK);
-                }
-                let mut last_cell = [i64::MIN; 3];
-                for &i in &order[lo..hi] {
-                    let xi = query[i as usize];
-                    let cell = grid.raw_coords(&xi);
-                    if cell != last_cell {
-                        last_cell = cell;
-                        q.candidates.clear();
-                        grid.for_each_candidate_row(cell, |row| q.candidates.extend_from_row(row, points));
-                        q.candidates.seal();
-                        if q.selected.len() < q.candidates.padded_len() {
-                            q.selected.resize(q.candidates.padded_len(), 0);
-                        }
-                    }
-                    let own = if exclude_self { i } else { u32::MAX };
-                    let count = select_within(&xi, &q.candidates, h2, own, &mut q.selected, avx2);
-                    s.found.extend_from_slice(&q.selected[..count]);
-                    s.counts.push(count as u32);
-                }
-            }
-        });
-
-    // Where each particle's list is, then the offsets: sequential (cheap next to the passes).
-    sources.chunk.resize(n, 0);
-    sources.start.resize(n, 0);
-    sources.count.resize(n, 0);
-    for (c, s) in scratch.iter().enumerate() {
-        let mut start = 0u32;
-        for (&i, &count) in order[c * CHUNK..].iter().zip(&s.counts) {
-            let i = i as usize;
-            sources.chunk[i] = c as u32;
-            sources.start[i] = start;
-            sources.count[i] = count;
-            start += count;
-        }
-    }
-    out.offsets.resize(n + 1, 0);
-    out.offsets[0] = 0;
-    let mut running = 0u32;
-    for (i, &count) in sources.count.iter().enumerate() {
-        running += count;
-        out.offsets[i + 1] = running;
-    }
-    let total = running as usize;
-    // Headroom when growing, so that the pair count's ups and downs do not reallocate every
-    // step (the step allocates nothing once warmed up): a quarter for fluid pairs, whose count
-    // hardly changes, the whole count for boundary pairs, which grow steadily as the fluid
-    // spreads over the walls (a dam break's grow about threefold), and at least 8 per fluid
-    // particle, so they reallocate only a logarithmic number of times in a run, if at all.
     // Only the boundary list keeps its kernel values (`PairList::kernel`).
     let store_kernel = !exclude_self;
-    if total > out.indices.capacity() {
-        let extra = if exclude_self { total / 4 } else { total.max(8 * n) } + 1024;
-        out.indices.reserve(total + extra - out.indices.len());
-        if store_kernel {
-            out.kernel.reserve(total + extra - out.kernel.len());
-        }
-        out.gradients.reserve(total + extra - out.gradients.len());
-    }
-    out.indices.resize(total, 0);
-    out.kernel.resize(if store_kernel { total } else { 0 }, 0.0);
-    out.gradients.resize(total, Vec3::zeros());
+    out.offsets.resize(n + 1, 0);
+    out.offsets[0] = 0;
     out.kernel_sums.resize(n, 0.0);
+    let chunks = n.div_ceil(CHUNK);
+    let mut first_chunk = 0;
+    while first_chunk < chunks {
+        let wave = first_chunk..(first_chunk + WAVE_CHUNKS).min(chunks);
+        let ws = &mut scratch[..wave.len()];
 
-    // Pass 2: copy into place and cache W and grad W, in particle chunks (disjoint ranges).
-    // The slices are split per chunk without allocating, by recursing through rayon::join.
-    let job = FillJob {
-        scratch,
-        sources,
-        offsets: &out.offsets,
-        query,
-        points,
-        kernel,
-        avx2,
-        n,
-        store_kernel,
-    };
-    job.fill(
-        0..n.div_ceil(CHUNK),
-        ChunkOutput {
-            idx: &mut out.indices,
-            w: &mut out.kernel,
-            g: &mut out.gradients,
-            sums: &mut out.kernel_sums,
-        },
-    );
+        // Pass 1: candidate gather (once per cell of a chunk) and distance test.
+        ws.par_iter_mut()
+            .zip(search.par_iter_mut())
+            .enumerate()
+            .for_each(|(k, (s, q))| {
+                let lo = (wave.start + k) * CHUNK;
+                let hi = (lo + CHUNK).min(n);
+                find_chunk(s, q, lo..hi, grid, query, query_keys, points, exclude_self, h2, avx2);
+            });
+
+        // The wave's offsets: sequential (cheap next to the passes).
+        let lo = wave.start * CHUNK;
+        let hi = (wave.end * CHUNK).min(n);
+        let mut running = out.offsets[lo];
+        for (k, s) in ws.iter().enumerate() {
+            let first = (wave.start + k) * CHUNK;
+            for (m, &count) in s.count.iter().enumerate() {
+                running += count;
+                out.offsets[first + m + 1] = running;
+            }
+        }
+        let total = running as usize;
+        grow_pairs(out, total, n, hi, exclude_self);
+        let base = out.offsets[lo] as usize;
+        // Grown only past the last build's length (whose pairs pass 2 overwrites), so that the
+        // arrays are not zero-filled wave by wave; cut to the count after the last wave.
+        if total > out.indices.len() {
+            out.indices.resize(total, 0);
+            out.gradients.resize(total, Vec3::zeros());
+        }
+        if !store_kernel {
+            out.kernel.clear();
+        } else if total > out.kernel.len() {
+            out.kernel.resize(total, 0.0);
+        }
+
+        // Pass 2: copy into place and cache W and grad W, in particle chunks (disjoint ranges).
+        // The slices are split per chunk without allocating, by recursing through rayon::join.
+        let job = FillJob {
+            scratch: ws,
+            first_chunk: wave.start,
+            offsets: &out.offsets,
+            query,
+            points,
+            kernel,
+            avx2,
+            n,
+            store_kernel,
+        };
+        job.fill(
+            wave.clone(),
+            ChunkOutput {
+                idx: &mut out.indices[base..total],
+                w: if store_kernel {
+                    &mut out.kernel[base..total]
+                } else {
+                    &mut []
+                },
+                g: &mut out.gradients[base..total],
+                sums: &mut out.kernel_sums[lo..hi],
+            },
+        );
+        first_chunk = wave.end;
+    }
+    out.indices.truncate(out.offsets[n] as usize);
+    out.kernel
+        .truncate(if store_kernel { out.offsets[n] as usize } else { 0 });
+    out.gradients.truncate(out.offsets[n] as usize);
 }
 
-/// The read-only inputs of pass 2 of [`build_pairs`].
+/// Reserves room for `total` pairs once the particles below `done` (of `n`) have their lists,
+/// with headroom, so that the pair count's ups and downs do not reallocate every step (the
+/// step allocates nothing once warmed up). When a wave needs more than the capacity, the room
+/// is estimated for all `n` particles at the wave's rate, plus a quarter for fluid pairs,
+/// whose count hardly changes, or the whole count again (and at least 8 per particle) for
+/// boundary pairs, which grow steadily as the fluid spreads over the walls (a dam break's
+/// grow about threefold); so they reallocate only a logarithmic number of times in a run.
+fn grow_pairs(out: &mut PairList, total: usize, n: usize, done: usize, exclude_self: bool) {
+    if total <= out.indices.capacity() {
+        return;
+    }
+    let expected = (total as f64 * n as f64 / done.max(1) as f64).ceil() as usize;
+    let extra = if exclude_self {
+        expected / 4
+    } else {
+        expected.max(8 * n)
+    } + 1024;
+    let want = expected.max(total) + extra;
+    out.indices.reserve(want - out.indices.len());
+    if !exclude_self {
+        out.kernel.reserve(want - out.kernel.len());
+    }
+    out.gradients.reserve(want - out.gradients.len());
+}
+
+/// Pass 1 for the particles `range` (one chunk): their lists into `s.found`, walked in the
+/// order of their cells, with each particle's start and length.
+#[allow(clippy::too_many_arguments)]
+fn find_chunk(
+    s: &mut ChunkScratch,
+    q: &mut SearchScratch,
+    range: std::ops::Range<usize>,
+    grid: &UniformGrid,
+    query: &[Vec3],
+    query_keys: &[u32],
+    points: &[Vec3],
+    exclude_self: bool,
+    h2: Real,
+    avx2: Option<Avx2>,
+) {
+    q.candidates.reserve(1024);
+    if q.selected.len() < 1024 {
+        q.selected.resize(1024, 0);
+    }
+    // The chunk's runs of consecutive particles in one cell (after a reorder, one run per
+    // cell; particles that have since moved make short runs of their own), sorted by cell.
+    let (lo, hi) = (range.start, range.end);
+    for v in [&mut s.start, &mut s.count] {
+        if v.capacity() < CHUNK {
+            v.reserve(CHUNK - v.len());
+        }
+    }
+    if s.walk.capacity() < CHUNK {
+        s.walk.reserve(CHUNK - s.walk.len());
+    }
+    s.walk.clear();
+    s.walk.extend(
+        range
+            .clone()
+            .filter(|&i| i == lo || query_keys[i] != query_keys[i - 1])
+            .map(|i| (u64::from(query_keys[i]) << 32) | i as u64),
+    );
+    s.walk.sort_unstable();
+    s.found.clear();
+    s.start.clear();
+    s.start.resize(range.len(), 0);
+    s.count.clear();
+    s.count.resize(range.len(), 0);
+    // Capacity up front, so that the buffers do not grow once the step is warm (a buffer
+    // serves a different chunk in every wave, and the runs multiply as particles move).
+    if s.found.capacity() < 48 * CHUNK {
+        s.found.reserve(48 * CHUNK);
+    }
+    let mut last_cell = [i64::MIN; 3];
+    for &w in &s.walk {
+        let first = (w & u64::from(u32::MAX)) as usize;
+        let key = query_keys[first];
+        for i in (first..hi).take_while(|&i| query_keys[i] == key) {
+            let xi = query[i];
+            let cell = grid.raw_coords(&xi);
+            if cell != last_cell {
+                last_cell = cell;
+                q.candidates.clear();
+                grid.for_each_candidate_row(cell, |row| q.candidates.extend_from_row(row, points));
+                q.candidates.seal();
+                if q.selected.len() < q.candidates.padded_len() {
+                    q.selected.resize(q.candidates.padded_len(), 0);
+                }
+            }
+            let own = if exclude_self { i as u32 } else { u32::MAX };
+            let count = select_within(&xi, &q.candidates, h2, own, &mut q.selected, avx2);
+            s.start[i - lo] = s.found.len() as u32;
+            s.count[i - lo] = count as u32;
+            s.found.extend_from_slice(&q.selected[..count]);
+        }
+    }
+}
+
+/// The read-only inputs of pass 2 of [`build_pairs`] for one wave.
 struct FillJob<'a> {
+    /// The wave's chunk buffers, the first for chunk `first_chunk`.
     scratch: &'a [ChunkScratch],
-    sources: &'a ListSources,
+    first_chunk: usize,
     offsets: &'a [u32],
     query: &'a [Vec3],
     points: &'a [Vec3],
@@ -342,7 +414,8 @@ struct ChunkOutput<'a> {
 }
 
 impl FillJob<'_> {
-    /// Fills the pairs and kernel sums of particle chunks `chunks`, which own exactly `out`.
+    /// Fills the pairs and kernel sums of particle chunks `chunks`, whose pairs start at the
+    /// beginning of `out`.
     fn fill(&self, chunks: std::ops::Range<usize>, out: ChunkOutput<'_>) {
         let (n, offsets) = (self.n, self.offsets);
         if chunks.len() > 1 {
@@ -382,15 +455,15 @@ impl FillJob<'_> {
         let ChunkOutput { idx, w, g, sums } = out;
         let lo = c * CHUNK;
         let base = offsets[lo] as usize;
+        let s = &self.scratch[c - self.first_chunk];
         let mut block = DisplacementBlock::default();
         let mut w_block = [0.0 as Real; KERNEL_BLOCK];
         for i in lo..(lo + CHUNK).min(n) {
             let xi = self.query[i];
             let a0 = offsets[i] as usize - base;
             let b = offsets[i + 1] as usize - base;
-            let found = &self.scratch[self.sources.chunk[i] as usize].found;
-            let start = self.sources.start[i] as usize;
-            idx[a0..b].copy_from_slice(&found[start..start + (b - a0)]);
+            let start = s.start[i - lo] as usize;
+            idx[a0..b].copy_from_slice(&s.found[start..start + (b - a0)]);
             let mut a = a0;
             // The kernel sum in list order, block by block (the same sum whether or not the
             // values are kept).
