@@ -294,7 +294,8 @@ fn build_pairs(
 /// Reserves room for `total` pairs once the particles below `done` (of `n`) have their lists,
 /// with headroom, so that the pair count's ups and downs do not reallocate every step (the
 /// step allocates nothing once warmed up). When a wave needs more than the capacity, the room
-/// is estimated for all `n` particles at the wave's rate, plus a quarter for fluid pairs,
+/// is estimated for all `n` particles at the waves' rate so far (at most twice the last
+/// build's count), and always at least `total`, plus a quarter for fluid pairs,
 /// whose count hardly changes, or the whole count again (and at least 8 per particle) for
 /// boundary pairs, which grow steadily as the fluid spreads over the walls (a dam break's
 /// grow about threefold); so they reallocate only a logarithmic number of times in a run.
@@ -302,7 +303,15 @@ fn grow_pairs(out: &mut PairList, total: usize, n: usize, done: usize, exclude_s
     if total <= out.indices.capacity() {
         return;
     }
-    let expected = (total as f64 * n as f64 / done.max(1) as f64).ceil() as usize;
+    let extrapolated = (total as f64 * n as f64 / done.max(1) as f64).ceil() as usize;
+    // At most twice the last build's count (the arrays' length until this build's end): a
+    // first wave in a corner of a tank has denser boundary pairs than the fluid's mean.
+    let last = out.indices.len();
+    let expected = if last > 0 {
+        extrapolated.min(2 * last)
+    } else {
+        extrapolated
+    };
     let extra = if exclude_self {
         expected / 4
     } else {
@@ -613,6 +622,51 @@ mod tests {
         assert!(nb.fluid.neighbors(0).contains(&90), "(d, 0, 0) is a neighbour");
         assert!(nb.fluid.kernel.is_empty(), "the fluid list keeps no kernel values");
         assert_eq!(nb.boundary.kernel.len(), nb.boundary.num_pairs());
+    }
+
+    /// One structure rebuilt at sizes of one wave, several waves, partial chunks and none
+    /// (the lists of a rebuild are those of a fresh build and of the brute force; the fluid
+    /// list keeps no kernel values), including a query far outside the boundary's grid.
+    #[test]
+    fn rebuilds_across_waves_match_fresh_builds_and_brute_force() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let boundary: Vec<Vec3> = (0..1500)
+            .map(|_| Vec3::new(rng.random(), rng.random(), rng.random::<Real>() * 0.05))
+            .collect();
+        let kernel = CubicSpline::new(0.08);
+        let h = kernel.support_radius();
+        let mut reused = Neighborhood::new();
+        for n in [9000, 4097, 20_000, 0, 1, 255, 4096, 12_345, 300, 8193] {
+            let mut fluid: Vec<Vec3> = (0..n)
+                .map(|_| Vec3::new(rng.random(), rng.random(), rng.random()))
+                .collect();
+            if let Some(p) = fluid.get_mut(n / 2) {
+                *p = Vec3::new(5.0, -3.0, 2.0);
+            }
+            reused.update(&fluid, &boundary, &kernel);
+            let mut fresh = Neighborhood::new();
+            fresh.update(&fluid, &boundary, &kernel);
+            for (a, b) in [(&reused.fluid, &fresh.fluid), (&reused.boundary, &fresh.boundary)] {
+                assert_eq!(a.offsets, b.offsets, "n = {n}");
+                assert_eq!(a.indices, b.indices, "n = {n}");
+                assert_eq!(a.gradients, b.gradients, "n = {n}");
+                assert_eq!(a.kernel, b.kernel, "n = {n}");
+                assert_eq!(a.kernel_sums, b.kernel_sums, "n = {n}");
+            }
+            assert!(reused.fluid.kernel.is_empty());
+            assert_eq!(reused.boundary.kernel.len(), reused.boundary.num_pairs());
+            assert_eq!(reused.fluid.num_particles(), n);
+            if n <= 4097 {
+                assert_eq!(
+                    sorted_lists(&reused.fluid),
+                    brute_force_neighbors(&fluid, &fluid, h, true)
+                );
+                assert_eq!(
+                    sorted_lists(&reused.boundary),
+                    brute_force_neighbors(&fluid, &boundary, h, false)
+                );
+            }
+        }
     }
 
     #[test]
