@@ -251,9 +251,7 @@ fn build_pairs(
             out.indices.resize(total, 0);
             out.gradients.resize(total, Vec3::zeros());
         }
-        if !store_kernel {
-            out.kernel.clear();
-        } else if total > out.kernel.len() {
+        if store_kernel && total > out.kernel.len() {
             out.kernel.resize(total, 0.0);
         }
 
@@ -347,15 +345,11 @@ fn find_chunk(
     // The chunk's runs of consecutive particles in one cell (after a reorder, one run per
     // cell; particles that have since moved make short runs of their own), sorted by cell.
     let (lo, hi) = (range.start, range.end);
-    for v in [&mut s.start, &mut s.count] {
-        if v.capacity() < CHUNK {
-            v.reserve(CHUNK - v.len());
-        }
-    }
-    if s.walk.capacity() < CHUNK {
-        s.walk.reserve(CHUNK - s.walk.len());
-    }
+    // Capacity up front (no-ops once there), so that the buffers do not grow once the step is
+    // warm: a buffer serves a different chunk in every wave, and the runs multiply as
+    // particles move.
     s.walk.clear();
+    s.walk.reserve(CHUNK);
     s.walk.extend(
         range
             .clone()
@@ -364,14 +358,11 @@ fn find_chunk(
     );
     s.walk.sort_unstable();
     s.found.clear();
-    s.start.clear();
-    s.start.resize(range.len(), 0);
-    s.count.clear();
-    s.count.resize(range.len(), 0);
-    // Capacity up front, so that the buffers do not grow once the step is warm (a buffer
-    // serves a different chunk in every wave, and the runs multiply as particles move).
-    if s.found.capacity() < 48 * CHUNK {
-        s.found.reserve(48 * CHUNK);
+    s.found.reserve(48 * CHUNK);
+    for v in [&mut s.start, &mut s.count] {
+        v.clear();
+        v.reserve(CHUNK);
+        v.resize(range.len(), 0);
     }
     let mut last_cell = [i64::MIN; 3];
     for &w in &s.walk {
