@@ -67,8 +67,6 @@ enum FieldData {
 pub struct FieldStore {
     names: Vec<String>,
     data: Vec<FieldData>,
-    scalar_scratch: Vec<Real>,
-    vector_scratch: Vec<Vec3>,
 }
 
 impl FieldStore {
@@ -221,12 +219,14 @@ impl FieldStore {
         Ok(())
     }
 
-    /// Applies `new[i] = old[perm[i]]` to every field.
-    pub(crate) fn permute(&mut self, perm: &[u32]) {
+    /// Applies `new[i] = old[perm[i]]` to every field, through the fluid's own scratch
+    /// buffers (one per element type, shared with the fluid's arrays, so that registered
+    /// fields add no scratch of their own).
+    pub(crate) fn permute(&mut self, perm: &[u32], scalar_scratch: &mut Vec<Real>, vector_scratch: &mut Vec<Vec3>) {
         for data in &mut self.data {
             match data {
-                FieldData::Scalar(v) => permute_into(v, perm, &mut self.scalar_scratch),
-                FieldData::Vector(v) => permute_into(v, perm, &mut self.vector_scratch),
+                FieldData::Scalar(v) => permute_into(v, perm, scalar_scratch),
+                FieldData::Vector(v) => permute_into(v, perm, vector_scratch),
             }
         }
     }

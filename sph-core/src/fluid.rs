@@ -223,7 +223,7 @@ impl Fluid {
         permute_into(&mut self.densities, perm, &mut self.real_scratch);
         permute_into(&mut self.volumes, perm, &mut self.real_scratch);
         permute_into(&mut self.ids, perm, &mut self.id_scratch);
-        self.fields.permute(perm);
+        self.fields.permute(perm, &mut self.real_scratch, &mut self.vec_scratch);
     }
 
     /// Removes the particles whose `keep` flag is false from every array, preserving order.

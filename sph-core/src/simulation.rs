@@ -126,7 +126,7 @@ pub struct StepTimings {
 #[derive(Debug, Default)]
 struct StepScratch {
     keep: Vec<bool>,
-    sort_keys: Vec<(u64, u32)>,
+    sort_keys: Vec<u64>,
     permutation: Vec<u32>,
 }
 
@@ -803,22 +803,20 @@ impl Simulation {
         };
         let inv = 1.0 / h;
         let keys = &mut self.scratch.sort_keys;
-        keys.resize(n, (0, 0));
+        keys.resize(n, 0);
         keys.par_iter_mut()
             .zip(self.fluid.positions.par_iter())
-            .enumerate()
-            .for_each(|(i, (k, p))| {
+            .for_each(|(k, p)| {
                 let q = (p - origin) * inv;
-                *k = (
-                    morton_code([q.x.floor() as i64, q.y.floor() as i64, q.z.floor() as i64]),
-                    i as u32,
-                );
+                *k = morton_code([q.x.floor() as i64, q.y.floor() as i64, q.z.floor() as i64]);
             });
-        // Keys are unique (index tie-break), so the unstable sort is deterministic.
-        keys.par_sort_unstable();
+        // The indices sorted by (key, index): unique, so the unstable sort is deterministic.
+        // The keys alone are kept (8 bytes per particle, not a 16-byte key-index pair).
         let perm = &mut self.scratch.permutation;
-        perm.resize(n, 0);
-        perm.par_iter_mut().zip(keys.par_iter()).for_each(|(p, k)| *p = k.1);
+        perm.clear();
+        perm.extend(0..n as u32);
+        let keys: &[u64] = keys;
+        perm.par_sort_unstable_by_key(|&i| (keys[i as usize], i));
         if perm.iter().enumerate().any(|(i, &p)| p as usize != i) {
             self.fluid.permute(perm);
         }
