@@ -116,6 +116,8 @@ pub struct Neighborhood {
     boundary_grid_valid: bool,
     scratch: Vec<ChunkScratch>,
     search: Vec<SearchScratch>,
+    /// How many times [`update`](Self::update) has run.
+    generation: u64,
 }
 
 impl Neighborhood {
@@ -129,6 +131,13 @@ impl Neighborhood {
         &self.fluid_grid
     }
 
+    /// How many times the lists were rebuilt ([`update`](Self::update) counts one each time):
+    /// a plugin that caches per-particle sums of the lists keys them on this, so that lists
+    /// rebuilt for the same particle count are not mistaken for the ones it measured.
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+
     /// Marks the boundary grid stale (after boundary particles moved or were added).
     pub fn invalidate_boundary(&mut self) {
         self.boundary_grid_valid = false;
@@ -137,6 +146,7 @@ impl Neighborhood {
     /// Rebuilds both pair lists for the given positions. The boundary grid is rebuilt only
     /// when it was invalidated or the boundary's size changed.
     pub fn update(&mut self, fluid: &[Vec3], boundary: &[Vec3], kernel: &CubicSpline) {
+        self.generation = self.generation.wrapping_add(1);
         let h = kernel.support_radius();
         if !self.boundary_grid_valid || self.boundary_grid_points != boundary.len() {
             self.boundary_grid.build(boundary, h);

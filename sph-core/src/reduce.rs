@@ -81,11 +81,16 @@ where
 }
 
 /// `max(0, max_{i < n} f(i))`; the maximum does not depend on the order, so any split is exact.
+/// A NaN value makes the maximum NaN (`f64::max` alone would drop it, so that a diverging
+/// state would read as a finite maximum).
 pub fn max_f64<F>(n: usize, f: F) -> f64
 where
     F: Fn(usize) -> f64 + Sync,
 {
-    (0..n).into_par_iter().map(&f).reduce(|| 0.0, f64::max)
+    (0..n).into_par_iter().map(&f).reduce(
+        || 0.0,
+        |a, b| if a.is_nan() || b.is_nan() { f64::NAN } else { a.max(b) },
+    )
 }
 
 #[cfg(test)]
@@ -130,5 +135,6 @@ mod tests {
     fn max_is_the_maximum() {
         assert_eq!(max_f64(10, |i| (i as f64 - 3.0).abs()), 6.0);
         assert_eq!(max_f64(0, |_| 1.0), 0.0);
+        assert!(max_f64(1000, |i| if i == 617 { f64::NAN } else { i as f64 }).is_nan());
     }
 }

@@ -287,9 +287,11 @@ impl PressureSolver for IisphSolver {
         let rho = &ctx.fluid.densities;
 
         // 1/rho_hat^2, d_ii, a_ii (every term of a_ii is particle i's own) and rho_adv. The
-        // gradient sums are the step's pair sums (the same sums in the same order as a loop
-        // here would take: the pair lists and positions have not changed since they were
-        // measured), so this pass reads the pairs once, for the density rate of v*.
+        // gradient sums are the step's pair sums (sequential sums over the same lists, as a
+        // loop here would take them: the pair lists and positions have not changed since
+        // they were measured; the sweeps below sum in `pair_sum`'s four-way order, so the
+        // two agree to rounding), so this pass reads the pairs once, for the density rate of
+        // v*.
         let sums = match ctx.pair_sums.filter(|s| s.len() == n) {
             Some(sums) => sums,
             None => {

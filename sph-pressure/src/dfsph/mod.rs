@@ -199,6 +199,9 @@ pub struct DfsphSolver {
     /// Whether `scratch.rates` is the density rate of the current velocities: set by
     /// `prepare`, spent by the divergence solve (which otherwise runs `prepare` itself).
     rates_fresh: bool,
+    /// The neighbour lists' generation and the particle count that `scratch.factors` and
+    /// `scratch.gradient_sums` were measured for (`None` before the first `prepare`).
+    prepared_for: Option<(u64, usize)>,
 }
 
 impl DfsphSolver {
@@ -209,6 +212,15 @@ impl DfsphSolver {
             params,
             ..Self::default()
         })
+    }
+
+    /// Whether the factors and gradient sums belong to the context's lists: measured on the
+    /// same build of them (`Neighborhood::generation`) for the same particle count. A caller
+    /// that rebuilds the lists and calls a solve without `prepare` then gets them re-measured
+    /// rather than an operator of the old lists.
+    fn prepared_for_lists(&self, ctx: &StepContext<'_>) -> bool {
+        let n = ctx.fluid.len();
+        self.prepared_for == Some((ctx.neighbors.generation(), n)) && self.scratch.factors.len() == n
     }
 
     /// The parameters.
@@ -267,6 +279,7 @@ impl PressureSolver for DfsphSolver {
         };
         factors::factors_and_rates_from_sums(sums, ctx.fluid.rest_volume(), factors, gradient_sums, rates);
         self.rates_fresh = true;
+        self.prepared_for = Some((ctx.neighbors.generation(), n));
         Ok(())
     }
 
@@ -277,7 +290,7 @@ impl PressureSolver for DfsphSolver {
             return Ok(SolveReport::none());
         }
         let fields = self.fields(ctx.fluid)?;
-        if !self.rates_fresh || self.scratch.factors.len() != ctx.fluid.len() {
+        if !self.rates_fresh || !self.prepared_for_lists(ctx) {
             self.prepare(ctx)?;
         }
         let report =
@@ -291,7 +304,9 @@ impl PressureSolver for DfsphSolver {
     /// The constant-density solve on the predicted velocities (`dfsph/density_solve.rs`).
     fn project(&mut self, ctx: &mut StepContext<'_>) -> Result<SolveReport, SimError> {
         let fields = self.fields(ctx.fluid)?;
-        if self.scratch.factors.len() != ctx.fluid.len() {
+        if !self.prepared_for_lists(ctx) {
+            // Lists other than the divergence solve's: its kappa belongs to those, so
+            // `prepare` clears `divergence_ran` and the stored pressure leaves it out.
             self.prepare(ctx)?;
         }
         let divergence_dt = if self.divergence_ran { self.divergence_dt_s } else { 0.0 };

@@ -4,6 +4,7 @@ use crate::advection::DensityRate;
 use crate::test_support::{
     Case, compressed_block, context, lattice, predicted_compression, run_project, settled_spacing,
 };
+use sph_core::operators::compute_densities;
 
 #[test]
 fn defaults_validate_and_every_bad_value_names_its_key() {
@@ -352,5 +353,41 @@ fn prepare_measures_the_density_rate_with_or_without_the_simulations_sums() {
             (r - direct).abs() <= 1e-5 * rate_scale,
             "rate of particle {i}: {r} vs {direct}"
         );
+    }
+}
+
+/// A caller that moves the particles, rebuilds the lists (same count) and calls `project`
+/// without `prepare` gets the factors and gradient sums of the new lists, not of the old:
+/// the solve equals one on a fresh solver prepared on the new lists.
+#[test]
+fn project_after_rebuilt_lists_measures_them_again() {
+    let mut case = compressed_block(true);
+    let mut stale = DfsphSolver::default();
+    run_project(&mut case, &mut stale);
+    // Squeeze the block a further 3 % towards its centre and rebuild the lists.
+    let n = case.fluid.len();
+    let centre = case.fluid.positions.iter().sum::<Vec3>() / n as Real;
+    for (x, v) in case.fluid.positions.iter_mut().zip(case.fluid.velocities.iter_mut()) {
+        *x = centre + (*x - centre) * 0.97;
+        *v = Vec3::zeros();
+    }
+    let generation = case.neighbors.generation();
+    case.neighbors
+        .update(&case.fluid.positions, &case.boundary.positions, &case.kernel);
+    assert_eq!(case.neighbors.generation(), generation + 1);
+    compute_densities(&mut case.fluid, &case.boundary, &case.neighbors, case.kernel.w_zero());
+    let before = case.fluid.velocities.clone();
+
+    let report = stale.project(&mut context(&mut case)).unwrap();
+    let after_stale = std::mem::replace(&mut case.fluid.velocities, before);
+    let mut fresh = DfsphSolver::default();
+    let reference = run_project(&mut case, &mut fresh);
+    assert_eq!(stale.scratch.factors, fresh.scratch.factors);
+    assert_eq!(stale.scratch.gradient_sums, fresh.scratch.gradient_sums);
+    assert!(report.converged && reference.converged, "{report:?} / {reference:?}");
+    let scale = case.fluid.velocities.iter().fold(0.0 as Real, |m, v| m.max(v.norm()));
+    assert!(scale > 0.0, "the squeezed block must be pushed apart");
+    for (a, b) in after_stale.iter().zip(&case.fluid.velocities) {
+        assert!((a - b).norm() <= 0.02 * scale, "{a:?} vs {b:?}");
     }
 }
