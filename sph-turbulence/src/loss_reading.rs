@@ -50,8 +50,15 @@ pub struct LossTracker {
 impl LossTracker {
     /// A tracker for `reading`, with empty buffers.
     pub fn new(reading: LossReading) -> Self {
+        let loss = if reading == LossReading::WithinStep {
+            // Nothing but the loss is read after the pass.
+            VorticityLoss::loss_only()
+        } else {
+            VorticityLoss::new()
+        };
         Self {
             reading,
+            loss,
             ..Self::default()
         }
     }

@@ -159,12 +159,26 @@ pub struct VorticityLoss {
     /// `curl(u(n))` when the caller gives none ([`compute_from`](Self::compute_from)); empty
     /// in a simulation's step, which reads `fluid.vorticity`.
     curl_scratch: Vec<Vec3>,
+    /// Whether `omega_n` and `omega_next` are left unkept ([`Self::loss_only`]).
+    loss_only: bool,
 }
 
 impl VorticityLoss {
     /// Empty buffers.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Buffers that keep the loss alone: [`vorticity`](Self::vorticity) and
+    /// [`predicted_vorticity`](Self::predicted_vorticity) stay empty, 24 bytes per particle
+    /// less. For a reader of the within-step loss, which needs nothing else after the pass
+    /// (the projected reading re-measures against `omega_next`, the Lagrangian one carries it
+    /// and reads `omega_n`).
+    pub fn loss_only() -> Self {
+        Self {
+            loss_only: true,
+            ..Self::default()
+        }
     }
 
     /// The loss at the time of `TurbulenceModel::observe`, when `fluid.velocities` is `u(n)`,
@@ -285,8 +299,14 @@ impl VorticityLoss {
         };
         let loss_mask = region.filter(|r| r.loss.len() == n).map(|r| &r.loss[..]);
         let measured = |i: usize| loss_mask.is_none_or(|m| m[i] == 1);
-        self.omega_n.resize(n, Vec3::zeros());
-        self.omega_next.resize(n, Vec3::zeros());
+        if self.loss_only {
+            // Dropped once, if a caller kept them before.
+            self.omega_n = Vec::new();
+            self.omega_next = Vec::new();
+        } else {
+            self.omega_n.resize(n, Vec3::zeros());
+            self.omega_next.resize(n, Vec3::zeros());
+        }
         self.loss.resize(n, Vec3::zeros());
         let (u, a) = (velocities, accelerations);
         let (x, vol) = (&fluid.positions, &fluid.volumes);
@@ -315,43 +335,47 @@ impl VorticityLoss {
         // `G_u + dt (G_a - a_i (x) sum_b w_b V_b grad W_ib)`: the walls' value of `a` is zero
         // (`fused_pass_equals_the_separate_operators`). Then, per particle,
         // omega_next = omega_n + dt ((grad u_bar) omega_n + nu lap omega) and the loss
-        // omega_next - curl(u_bar).
-        self.omega_n
-            .par_iter_mut()
-            .zip(self.omega_next.par_iter_mut().zip(self.loss.par_iter_mut()))
-            .enumerate()
-            .for_each(|(i, (omega, (next, l)))| {
-                if !measured(i) {
-                    (*omega, *next, *l) = (Vec3::zeros(), Vec3::zeros(), Vec3::zeros());
-                    return;
-                }
-                let (ui, ai) = (u[i], a[i]);
-                let sums = match avx2 {
-                    #[cfg(all(target_arch = "x86_64", not(feature = "f64")))]
-                    // SAFETY: an `Avx2` exists only when the CPU reports AVX2
-                    // (`Avx2::detect`).
-                    Some(_proof) => unsafe { fluid_pair_sums_avx2(i, &pairs) },
-                    _ => fluid_pair_sums(i, &pairs),
-                };
-                let mut gu = sums.velocity_gradient();
-                let ga = sums.acceleration_gradient();
-                let lap = sums.laplacian;
-                let mut wall_sum = Vec3::zeros();
-                for k in nb.boundary.range(i) {
-                    let b = nb.boundary.indices[k] as usize;
-                    let g = &nb.boundary.gradients[k];
-                    let tv = walls.tangential_volume(b);
-                    gu += ((walls.values[b] - ui) * tv) * g.transpose();
-                    wall_sum += g * tv;
-                }
-                let w = axial(&gu);
-                let grad_u_bar: Mat3 = gu + (ga - ai * wall_sum.transpose()) * dt;
-                let stretching = grad_u_bar * w;
-                let curl_bar = w + axial(&ga) * dt;
-                *omega = w;
-                *next = w + (stretching + lap * LAPLACIAN_FACTOR * viscosity_m2_s) * dt;
-                *l = *next - curl_bar;
-            });
+        // omega_next - curl(u_bar): returned as (omega_n, omega_next, loss), zero outside the
+        // region.
+        let at = |i: usize| -> (Vec3, Vec3, Vec3) {
+            if !measured(i) {
+                return (Vec3::zeros(), Vec3::zeros(), Vec3::zeros());
+            }
+            let (ui, ai) = (u[i], a[i]);
+            let sums = match avx2 {
+                #[cfg(all(target_arch = "x86_64", not(feature = "f64")))]
+                // SAFETY: an `Avx2` exists only when the CPU reports AVX2
+                // (`Avx2::detect`).
+                Some(_proof) => unsafe { fluid_pair_sums_avx2(i, &pairs) },
+                _ => fluid_pair_sums(i, &pairs),
+            };
+            let mut gu = sums.velocity_gradient();
+            let ga = sums.acceleration_gradient();
+            let lap = sums.laplacian;
+            let mut wall_sum = Vec3::zeros();
+            for k in nb.boundary.range(i) {
+                let b = nb.boundary.indices[k] as usize;
+                let g = &nb.boundary.gradients[k];
+                let tv = walls.tangential_volume(b);
+                gu += ((walls.values[b] - ui) * tv) * g.transpose();
+                wall_sum += g * tv;
+            }
+            let w = axial(&gu);
+            let grad_u_bar: Mat3 = gu + (ga - ai * wall_sum.transpose()) * dt;
+            let stretching = grad_u_bar * w;
+            let curl_bar = w + axial(&ga) * dt;
+            let next = w + (stretching + lap * LAPLACIAN_FACTOR * viscosity_m2_s) * dt;
+            (w, next, next - curl_bar)
+        };
+        if self.loss_only {
+            self.loss.par_iter_mut().enumerate().for_each(|(i, l)| *l = at(i).2);
+        } else {
+            self.omega_n
+                .par_iter_mut()
+                .zip(self.omega_next.par_iter_mut().zip(self.loss.par_iter_mut()))
+                .enumerate()
+                .for_each(|(i, (omega, (next, l)))| (*omega, *next, *l) = at(i));
+        }
         &self.loss
     }
 
@@ -416,13 +440,14 @@ impl VorticityLoss {
         &self.loss
     }
 
-    /// `omega_n = curl(u(n))` of the last computation (1/s).
+    /// `omega_n = curl(u(n))` of the last computation (1/s); empty for
+    /// [`loss_only`](Self::loss_only) buffers.
     pub fn vorticity(&self) -> &[Vec3] {
         &self.omega_n
     }
 
     /// `omega_next` of the last computation, the vorticity the velocity should carry at the
-    /// end of the step (1/s).
+    /// end of the step (1/s); empty for [`loss_only`](Self::loss_only) buffers.
     pub fn predicted_vorticity(&self) -> &[Vec3] {
         &self.omega_next
     }
@@ -603,6 +628,31 @@ mod tests {
             nonzero > n / 2,
             "the field must exercise the sums: {nonzero} of {n} nonzero"
         );
+    }
+
+    /// Buffers that keep the loss alone give the same loss, bit for bit, and hold no
+    /// `omega_n` or `omega_next`.
+    #[test]
+    fn loss_only_buffers_give_the_same_loss() {
+        let (f, mut boundary, nb, kernel) = over_a_plate(0.01);
+        for (k, vb) in boundary.velocities.iter_mut().enumerate() {
+            *vb = Vec3::new(0.1, 0.02 * (k % 5) as Real, 0.0);
+        }
+        let v = varied_field(f.len(), [0.7, 0.3, 1.1], 0.9);
+        let a = varied_field(f.len(), [0.2, 1.3, 0.5], 4.0);
+        let mut full = VorticityLoss::new();
+        let mut lean = VorticityLoss::loss_only();
+        let expected = full
+            .compute_from(&f, &boundary, &nb, &kernel, &v, &a, 2e-3, 1e-3)
+            .to_vec();
+        let got = lean.compute_from(&f, &boundary, &nb, &kernel, &v, &a, 2e-3, 1e-3);
+        assert_eq!(expected, got);
+        assert!(
+            expected.iter().any(|l| l.norm() > 0.0),
+            "the field must exercise the loss"
+        );
+        assert!(lean.vorticity().is_empty() && lean.predicted_vorticity().is_empty());
+        assert_eq!(full.vorticity().len(), f.len());
     }
 
     /// Measured in a region around a few flagged particles (the flagged particles and their
