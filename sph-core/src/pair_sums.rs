@@ -19,40 +19,35 @@ use crate::real::{Real, Vec3};
 use rayon::prelude::*;
 
 /// Sums over each fluid particle's pairs, with the velocities `v` and boundary velocities
-/// `v_b` of the state they were measured in.
+/// `v_b` of the state they were measured in, and the fluid's rest volume `V0`.
 #[derive(Clone, Debug, Default)]
 pub struct PairSums {
-    /// `sum_j grad W_ij` over fluid neighbours (1/m^4).
-    pub gradient: Vec<Vec3>,
+    /// `S_i = V0 sum_j grad W_ij + sum_b V_b grad W_ib` over the fluid and boundary
+    /// neighbours (1/m): the volume-weighted kernel gradient sum, which DFSPH's factor
+    /// (Bender and Koschier 2017, Eq. 11) and IISPH's `d_ii` (Ihmsen et al. 2014) square.
+    pub volume_gradient: Vec<Vec3>,
     /// `sum_j |grad W_ij|^2` over fluid neighbours (1/m^8).
     pub gradient_squared: Vec<Real>,
-    /// `sum_b V_b grad W_ib` over boundary neighbours (1/m).
-    pub boundary_gradient: Vec<Vec3>,
-    /// `sum_j (v_i - v_j) . grad W_ij` over fluid neighbours (1/(m^3 s)); times the rest
-    /// volume it is the fluid part of the density rate `d(rho_i / rho0)/dt`.
-    pub velocity_difference: Vec<Real>,
-    /// `sum_b V_b (v_i - v_b) . grad W_ib` over boundary neighbours (1/s): the boundary part
-    /// of the density rate.
-    pub boundary_velocity_difference: Vec<Real>,
+    /// `D_i = V0 sum_j (v_i - v_j) . grad W_ij + sum_b V_b (v_i - v_b) . grad W_ib` (1/s):
+    /// the density rate `d(rho_i / rho0)/dt` of the velocities, fluid and boundary parts.
+    pub density_rate: Vec<Real>,
 }
 
 impl PairSums {
     /// The number of particles the sums are for.
     pub fn len(&self) -> usize {
-        self.gradient.len()
+        self.volume_gradient.len()
     }
 
     /// Whether there are no particles.
     pub fn is_empty(&self) -> bool {
-        self.gradient.is_empty()
+        self.volume_gradient.is_empty()
     }
 
     fn resize(&mut self, n: usize) {
-        self.gradient.resize(n, Vec3::zeros());
+        self.volume_gradient.resize(n, Vec3::zeros());
         self.gradient_squared.resize(n, 0.0);
-        self.boundary_gradient.resize(n, Vec3::zeros());
-        self.velocity_difference.resize(n, 0.0);
-        self.boundary_velocity_difference.resize(n, 0.0);
+        self.density_rate.resize(n, 0.0);
     }
 }
 
@@ -72,24 +67,21 @@ pub fn measure_vorticity_and_pair_sums(
     sums.resize(n);
     vorticity.resize(n, Vec3::zeros());
     let (v, vol) = (&fluid.velocities, &fluid.volumes);
+    let v0 = fluid.rest_volume();
     let (vb, volb) = (&boundary.velocities, &boundary.volumes);
     let walls = crate::operators::BoundaryField::velocities(boundary);
     let PairSums {
-        gradient,
+        volume_gradient,
         gradient_squared,
-        boundary_gradient,
-        velocity_difference,
-        boundary_velocity_difference,
+        density_rate,
     } = sums;
     vorticity
         .par_iter_mut()
-        .zip(gradient.par_iter_mut())
+        .zip(volume_gradient.par_iter_mut())
         .zip(gradient_squared.par_iter_mut())
-        .zip(boundary_gradient.par_iter_mut())
-        .zip(velocity_difference.par_iter_mut())
-        .zip(boundary_velocity_difference.par_iter_mut())
+        .zip(density_rate.par_iter_mut())
         .enumerate()
-        .for_each(|(i, (((((curl, g_sum), g_sq), b_sum), dv), dvb))| {
+        .for_each(|(i, (((curl, s_i), g_sq), rate))| {
             let vi = v[i];
             let mut c = Vec3::zeros();
             let mut gs = Vec3::zeros();
@@ -116,11 +108,9 @@ pub fn measure_vorticity_and_pair_sums(
                 db += volb[b] * diff.dot(g);
             }
             *curl = c;
-            *g_sum = gs;
+            *s_i = gs * v0 + bs;
             *g_sq = sq;
-            *b_sum = bs;
-            *dv = d;
-            *dvb = db;
+            *rate = v0 * d + db;
         });
 }
 
@@ -210,6 +200,7 @@ mod tests {
         assert_eq!(vorticity, expected);
         assert_eq!(sums.len(), fluid.len());
         let v = &fluid.velocities;
+        let mut walls_seen = 0;
         for i in 0..fluid.len() {
             let (mut g, mut sq, mut d) = (Vec3::zeros(), 0.0 as Real, 0.0 as Real);
             for k in nb.fluid.range(i) {
@@ -226,21 +217,25 @@ mod tests {
                 bg += grad * boundary.volumes[b];
                 bd += boundary.volumes[b] * (v[i] - boundary.velocities[b]).dot(&grad);
             }
+            let v0 = fluid.rest_volume();
+            let (s_i, rate) = (g * v0 + bg, v0 * d + bd);
             let close = |a: Real, b: Real, scale: Real| (a - b).abs() <= 1e-5 * scale.max(Real::MIN_POSITIVE);
-            assert!((sums.gradient[i] - g).norm() <= 1e-5 * sq.sqrt(), "particle {i}");
+            assert!(
+                (sums.volume_gradient[i] - s_i).norm() <= 1e-5 * (v0 * sq.sqrt() + bg.norm()),
+                "particle {i}"
+            );
             assert!(close(sums.gradient_squared[i], sq, sq), "particle {i}");
             assert!(
-                (sums.boundary_gradient[i] - bg).norm() <= 1e-5 * (1.0 + bg.norm()),
+                close(sums.density_rate[i], rate, v0 * sq.sqrt() + bg.norm()),
                 "particle {i}"
             );
-            assert!(close(sums.velocity_difference[i], d, sq.sqrt()), "particle {i}");
-            assert!(
-                close(sums.boundary_velocity_difference[i], bd, 1.0 + bg.norm()),
-                "particle {i}"
-            );
+            walls_seen += usize::from(bg.norm() > 0.0);
         }
         // The plate is under the bottom layer only: some particles see it, the top ones do not.
-        assert!(sums.boundary_gradient.iter().any(|b| b.norm() > 0.0));
-        assert!(sums.boundary_gradient.iter().any(|b| b.norm() == 0.0));
+        assert!(
+            walls_seen > 0 && walls_seen < fluid.len(),
+            "{walls_seen} of {}",
+            fluid.len()
+        );
     }
 }

@@ -311,9 +311,7 @@ impl PressureSolver for IisphSolver {
             .for_each(|(i, (((((inv, d), a), adv), gsq), own))| {
                 let rho_hat = rho[i] / rho0;
                 *inv = 1.0 / (rho_hat * rho_hat);
-                let (sum_fluid, sum_sq, sum_solid) =
-                    (sums.gradient[i], sums.gradient_squared[i], sums.boundary_gradient[i]);
-                let grad_sum = sum_fluid * v0 + sum_solid;
+                let (grad_sum, sum_sq) = (sums.volume_gradient[i], sums.gradient_squared[i]);
                 *own = grad_sum;
                 *d = -grad_sum * *inv;
                 // sum_j V0 (d_ii - d_ji) . ∇W_ij + sum_b V_b d_ii . ∇W_ib

@@ -6,14 +6,27 @@ use sph_core::operators::{BoundaryField, curl};
 use sph_core::{Real, Simulation, Vec3};
 use sph_scenes::{MethodRegistry, build_scene, builtin_scene};
 
-/// `sum_j (v_i - v_j) . grad W_ij` over each particle's fluid pairs, from the lists.
-fn velocity_differences(sim: &Simulation) -> Vec<Real> {
-    let (nb, v) = (&sim.neighbors.fluid, &sim.fluid.velocities);
+/// The density rate `V0 sum_j (v_i - v_j) . grad W_ij + sum_b V_b (v_i - v_b) . grad W_ib`
+/// of each particle, from the lists.
+fn density_rates(sim: &Simulation) -> Vec<Real> {
+    let (nb, v, v0) = (&sim.neighbors, &sim.fluid.velocities, sim.fluid.rest_volume());
+    let (vb, volb) = (&sim.boundary.velocities, &sim.boundary.volumes);
     (0..sim.fluid.len())
         .map(|i| {
-            nb.range(i)
-                .map(|k| (v[i] - v[nb.indices[k] as usize]).dot(&nb.gradients[k]))
-                .sum()
+            let fluid: Real = nb
+                .fluid
+                .range(i)
+                .map(|k| (v[i] - v[nb.fluid.indices[k] as usize]).dot(&nb.fluid.gradients[k]))
+                .sum();
+            let walls: Real = nb
+                .boundary
+                .range(i)
+                .map(|k| {
+                    let b = nb.boundary.indices[k] as usize;
+                    volb[b] * (v[i] - vb[b]).dot(&nb.boundary.gradients[k])
+                })
+                .sum();
+            v0 * fluid + walls
         })
         .collect()
 }
@@ -33,9 +46,9 @@ fn refresh_measures_the_state_that_code_outside_the_step_changed() {
         let x = sim.fluid.positions[i];
         sim.fluid.velocities[i] = omega.cross(&(x - centre));
     }
-    let stale = velocity_differences(&sim)
+    let stale = density_rates(&sim)
         .iter()
-        .zip(&sim.pair_sums().velocity_difference)
+        .zip(&sim.pair_sums().density_rate)
         .any(|(a, b)| (a - b).abs() > 1e-3 * a.abs().max(1.0));
     assert!(stale, "the sums of the last step describe the old velocities");
 
@@ -49,9 +62,9 @@ fn refresh_measures_the_state_that_code_outside_the_step_changed() {
         &mut expected,
     );
     assert_eq!(sim.fluid.vorticity, expected);
-    let direct = velocity_differences(&sim);
+    let direct = density_rates(&sim);
     let scale = direct.iter().fold(0.0 as Real, |m, d| m.max(d.abs()));
-    for (i, (a, b)) in direct.iter().zip(&sim.pair_sums().velocity_difference).enumerate() {
+    for (i, (a, b)) in direct.iter().zip(&sim.pair_sums().density_rate).enumerate() {
         assert!((a - b).abs() <= 1e-5 * scale.max(1.0), "particle {i}: {a} vs {b}");
     }
     // The interior spins at about 2 Omega (the lattice factor aside).

@@ -18,9 +18,9 @@ pub(crate) const MIN_FACTOR_DENOMINATOR: Real = 1.0e-5;
 /// `D_i = sum_j V0 (v_i - v_j) . ∇W_ij + sum_b V_b (v_i - v_b) . ∇W_ib` (1/s) into `rates`:
 /// the divergence solve's source. All come per particle from the [`PairSums`] of the lists and
 /// velocities (measured by the simulation with the vorticity at the end of the last step, one
-/// pass over the pairs for both), with `V0 = rest_volume`:
-/// `sum_j V0 ∇W_ij + sum_b V_b ∇W_ib = V0 G_i + B_i`, `sum_j |V0 ∇W_ij|^2 = V0^2 Q_i` and
-/// `D_i = V0 sum_j (v_i - v_j) . ∇W_ij + sum_b V_b (v_i - v_b) . ∇W_ib`.
+/// pass over the pairs for both), with `V0 = rest_volume`: `S_i` is
+/// [`PairSums::volume_gradient`], `D_i` [`PairSums::density_rate`] and
+/// `sum_j |V0 ∇W_ij|^2 = V0^2 Q_i` with `Q_i` [`PairSums::gradient_squared`].
 pub(crate) fn factors_and_rates_from_sums(
     sums: &PairSums,
     rest_volume: Real,
@@ -34,8 +34,8 @@ pub(crate) fn factors_and_rates_from_sums(
         .zip(rates.par_iter_mut())
         .enumerate()
         .for_each(|(i, ((f, gsum), rate_i))| {
-            *rate_i = v0 * sums.velocity_difference[i] + sums.boundary_velocity_difference[i];
-            let sum = sums.gradient[i] * v0 + sums.boundary_gradient[i];
+            *rate_i = sums.density_rate[i];
+            let sum = sums.volume_gradient[i];
             *gsum = sum;
             let denominator = sum.norm_squared() + v0 * v0 * sums.gradient_squared[i];
             *f = if denominator > MIN_FACTOR_DENOMINATOR {
