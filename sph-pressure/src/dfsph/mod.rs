@@ -199,9 +199,9 @@ pub struct DfsphSolver {
     /// Whether `scratch.rates` is the density rate of the current velocities: set by
     /// `prepare`, spent by the divergence solve (which otherwise runs `prepare` itself).
     rates_fresh: bool,
-    /// The neighbour lists' generation and the particle count that `scratch.factors` and
-    /// `scratch.gradient_sums` were measured for (`None` before the first `prepare`).
-    prepared_for: Option<(u64, usize)>,
+    /// The neighbour lists' generation that `scratch.factors` and `scratch.gradient_sums`
+    /// were measured on (`None` before the first `prepare`; their length is the count).
+    prepared_for: Option<u64>,
 }
 
 impl DfsphSolver {
@@ -219,8 +219,7 @@ impl DfsphSolver {
     /// that rebuilds the lists and calls a solve without `prepare` then gets them re-measured
     /// rather than an operator of the old lists.
     fn prepared_for_lists(&self, ctx: &StepContext<'_>) -> bool {
-        let n = ctx.fluid.len();
-        self.prepared_for == Some((ctx.neighbors.generation(), n)) && self.scratch.factors.len() == n
+        self.prepared_for == Some(ctx.neighbors.generation()) && self.scratch.factors.len() == ctx.fluid.len()
     }
 
     /// The parameters.
@@ -279,7 +278,7 @@ impl PressureSolver for DfsphSolver {
         };
         factors::factors_and_rates_from_sums(sums, ctx.fluid.rest_volume(), factors, gradient_sums, rates);
         self.rates_fresh = true;
-        self.prepared_for = Some((ctx.neighbors.generation(), n));
+        self.prepared_for = Some(ctx.neighbors.generation());
         Ok(())
     }
 
