@@ -130,14 +130,18 @@ fn every_solver_under_every_turbulence_model_allocates_nothing_after_warm_up() {
 }
 
 /// The Barnes-Hut tree code (the default summation from 16 000 vortex particles on) and the
-/// local expansions (from 200) reuse their tree, box and target buffers: the full sum and
-/// MCVSPH with every particle a sample, summed by each.
+/// local expansions (from 200), in one level and in two (forced on this small scene), reuse their tree, box,
+/// unit and target buffers: the full sum and MCVSPH with every particle a sample, summed by
+/// each.
 #[test]
 fn the_tree_and_local_summations_allocate_nothing_after_warm_up() {
-    for method in ["tree", "local"] {
+    for (method, two_level_from_targets) in [("tree", usize::MAX), ("local", usize::MAX), ("local", 1)] {
         let summation = || {
             let mut p = serde_json::Map::new();
-            p.insert("summation".into(), serde_json::json!({ "method": method }));
+            p.insert(
+                "summation".into(),
+                serde_json::json!({ "method": method, "two_level_from_targets": two_level_from_targets }),
+            );
             p
         };
         let mut mcvsph = summation();
@@ -146,7 +150,7 @@ fn the_tree_and_local_summations_allocate_nothing_after_warm_up() {
             let n = allocations_with_params("dfsph", model, params, 6, 6);
             assert_eq!(
                 n, 0,
-                "dfsph + {model} ({method}): {n} allocations in 6 steps after warm-up"
+                "dfsph + {model} ({method}, two levels from {two_level_from_targets}): {n} allocations in 6 steps after warm-up"
             );
         }
     }

@@ -43,6 +43,7 @@ pub mod correction_params;
 mod direct_avx512;
 pub mod full_biot_savart;
 pub mod local_expansion;
+mod local_polynomial;
 pub mod loss_reading;
 pub mod mcvsph;
 pub mod micropolar;

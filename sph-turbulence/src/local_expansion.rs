@@ -42,6 +42,21 @@
 //!   40 000 vortices; 593 vortices at 59 319 targets (a jittered lattice, MCVSPH's 1 % of the
 //!   benchmark) take 0.52 of the direct sum's time, 2 373 vortices 0.32 (one run; the tables
 //!   in `docs/methods.md` section 10.4).
+//! - **Two levels** from [`DEFAULT_TWO_LEVEL_FROM_TARGETS`] (120 000) targets on: one level
+//!   costs every box a pass over every vortex, boxes times vortices, which at a fixed share
+//!   of samples grows as the square of the fluid count (measured at 1 %: 41 to 68 ns per
+//!   target at 59 319 targets, 221 to 332 ns at a million). The job's targets
+//!   are then also cut into units, the octree leaves of at most 16 boxes' targets. A unit
+//!   takes every vortex far from it (the boxes' criterion with the unit's centre and radius)
+//!   into its own expansion, once, and hands the others to its boxes as their candidates;
+//!   each box adds the unit's expansion moved to its centre (exactly, as a polynomial of
+//!   degree two: `crate::local_polynomial`, the local-to-local translation of a fast
+//!   multipole method) to its own expansion of the far candidates, and sums the near ones
+//!   exactly. Every far vortex is still expanded about a centre it is far from by the same
+//!   criterion, so the error is of the same size (4.37e-3 against 4.35e-3 for one level on a
+//!   64 000-target lattice, `tests/fast_biot_savart.rs`). At a million targets and 10 000
+//!   vortices this is 0.40 of one level's time; below about 100 000 targets a unit's near
+//!   sphere holds most of a compact set, and the second level only adds its pass.
 //! - **Determinism**: the boxes follow from the target set alone, each box sums in a fixed
 //!   order, and work items of up to `BOXES_PER_TASK` (8) boxes' worth of targets run in
 //!   parallel, so the result is the same for any thread count. The portable, AVX2 and AVX-512
@@ -52,6 +67,7 @@
 //!   the geometry.
 
 use crate::biot_savart::{BiotSavartSummation, LANES, VortexArrays, VortexParticles, horizontal_sum};
+use crate::local_polynomial::LocalPolynomial;
 use crate::tree_summation::{
     GROUP, Lanes, TraversalBuild, check_count, check_opening_angle, near_field_group, sort_targets,
 };
@@ -61,6 +77,14 @@ use sph_core::{Real, SimError, Vec3};
 
 /// The default number of targets per box.
 pub const DEFAULT_BOX_SIZE: usize = 128;
+
+/// The default fewest targets for the two-level sum (units of 16 boxes taking their far
+/// vortices once, shifted to their boxes): below about 100 000 targets on a compact set, a
+/// unit's near sphere holds most of the set and the second level saves nothing.
+pub const DEFAULT_TWO_LEVEL_FROM_TARGETS: usize = 120_000;
+
+/// The most targets of a unit of the two-level sum, in boxes.
+const UNIT_BOXES: usize = 16;
 
 /// Work items hold `BOXES_PER_TASK x box_size` consecutive sorted targets (a box cut by an
 /// item's end becomes two).
@@ -99,6 +123,8 @@ pub struct LocalExpansionSummation {
     scratch: Vec<BoxScratch>,
     /// The most parallel jobs, [`MAX_SCRATCH`] (fewer in tests).
     max_jobs: usize,
+    /// The fewest targets for the two-level sum.
+    two_level_from_targets: usize,
     build: TraversalBuild,
 }
 
@@ -110,6 +136,10 @@ struct BoxScratch {
     groups: Vec<Lanes>,
     near: [Vec<Real>; 6],
     dist2: Vec<Real>,
+    /// The two-level sum's units of the job.
+    units: Vec<(u32, u32)>,
+    /// The two-level sum's vortices near the unit at hand (padded to [`LANES`]).
+    candidates: [Vec<Real>; 6],
 }
 
 impl BoxScratch {
@@ -124,6 +154,15 @@ impl BoxScratch {
         self.groups
             .reserve((targets / GROUP + 1).saturating_sub(self.groups.len()));
         self.leaves.reserve(targets.saturating_sub(self.leaves.len()));
+    }
+
+    /// Room for the two-level sum of a job of `targets` targets over `padded` vortex entries.
+    fn reserve_two_level(&mut self, padded: usize, targets: usize) {
+        self.reserve(padded, targets);
+        for a in &mut self.candidates {
+            a.reserve(padded.saturating_sub(a.len()));
+        }
+        self.units.reserve(targets.saturating_sub(self.units.len()));
     }
 }
 
@@ -148,8 +187,24 @@ impl LocalExpansionSummation {
             sorted_out: Vec::new(),
             scratch: Vec::new(),
             max_jobs: MAX_SCRATCH,
+            two_level_from_targets: DEFAULT_TWO_LEVEL_FROM_TARGETS,
             build: TraversalBuild::detect(),
         })
+    }
+
+    /// The two-level sum from `target_count` targets on (at least 1; `usize::MAX` never),
+    /// instead of [`DEFAULT_TWO_LEVEL_FROM_TARGETS`]: the targets are also cut into units of
+    /// up to 16 boxes, each unit takes the vortices far from it once into a local expansion
+    /// that its boxes receive shifted to their centres (exactly: a polynomial), and its boxes
+    /// consider only the vortices near the unit. The same accuracy criterion at both levels.
+    pub fn with_two_levels_from(mut self, target_count: usize) -> Self {
+        self.two_level_from_targets = target_count.max(1);
+        self
+    }
+
+    /// The fewest targets for the two-level sum.
+    pub fn two_level_from_targets(&self) -> usize {
+        self.two_level_from_targets
     }
 
     /// The portable build even on a CPU with AVX2 or AVX-512 (the same bits; for tests and
@@ -200,17 +255,25 @@ impl BiotSavartSummation for LocalExpansionSummation {
         self.sorted_out.resize(n, Vec3::zeros());
         let task = self.box_size * BOXES_PER_TASK;
         let tasks = n.div_ceil(task);
-        // Consecutive work items per job, so that there are at most `max_jobs` jobs.
-        let job = tasks.div_ceil(tasks.min(self.max_jobs)) * task;
+        let v = vortices.arrays();
+        let count = vortices.len();
+        let two_level = n >= self.two_level_from_targets;
+        let unit = two_level.then_some(self.box_size * UNIT_BOXES);
+        // Consecutive work items per job, so that there are at most `max_jobs` jobs, and in
+        // two levels at least two units per job (units are cut at a job's end). The job's
+        // size follows from the target count and the parameters alone.
+        let job = (tasks.div_ceil(tasks.min(self.max_jobs)) * task).max(unit.map_or(0, |u| 2 * u));
         let jobs = n.div_ceil(job);
         if self.scratch.len() < jobs {
             self.scratch.resize_with(jobs, BoxScratch::default);
         }
         for scratch in &mut self.scratch[..jobs] {
-            scratch.reserve(vortices.arrays().x.len(), task);
+            if two_level {
+                scratch.reserve_two_level(v.x.len(), job);
+            } else {
+                scratch.reserve(v.x.len(), task);
+            }
         }
-        let v = vortices.arrays();
-        let count = vortices.len();
         let eps2 = core_radius_m * core_radius_m;
         let (theta, box_size, build) = (self.opening_angle, self.box_size, self.build);
         self.sorted_out
@@ -226,20 +289,20 @@ impl BiotSavartSummation for LocalExpansionSummation {
                     theta,
                     box_size,
                 };
-                // The job's work items one after the other: the same items, so the same boxes
-                // and bits, as one job per item.
-                for (out, order) in out.chunks_mut(task).zip(order.chunks(task)) {
-                    match build {
-                        #[cfg(target_arch = "x86_64")]
-                        // SAFETY: an `Avx512` exists only when the CPU reports AVX-512 F and
-                        // VL and AVX2 (`Avx512::detect`).
-                        TraversalBuild::Avx512(_proof) => unsafe { evaluate_task_avx512(&shared, order, out, scratch) },
-                        #[cfg(target_arch = "x86_64")]
-                        // SAFETY: an `Avx2` exists only when the CPU reports AVX2
-                        // (`Avx2::detect`).
-                        TraversalBuild::Avx2(_proof) => unsafe { evaluate_task_avx2(&shared, order, out, scratch) },
-                        _ => evaluate_task(&shared, order, out, scratch),
-                    }
+                match build {
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: an `Avx512` exists only when the CPU reports AVX-512 F and VL
+                    // and AVX2 (`Avx512::detect`).
+                    TraversalBuild::Avx512(_proof) => unsafe {
+                        evaluate_job_avx512(&shared, order, out, scratch, task, unit)
+                    },
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: an `Avx2` exists only when the CPU reports AVX2
+                    // (`Avx2::detect`).
+                    TraversalBuild::Avx2(_proof) => unsafe {
+                        evaluate_job_avx2(&shared, order, out, scratch, task, unit)
+                    },
+                    _ => evaluate_job(&shared, order, out, scratch, task, unit),
                 }
             });
         for (&key, u) in self.target_order.iter().zip(&self.sorted_out) {
@@ -258,25 +321,62 @@ struct BoxTask<'a> {
     box_size: usize,
 }
 
-/// [`evaluate_task`] compiled for AVX2 (no fused multiply-add: the portable bits).
+/// [`evaluate_job`] compiled for AVX2 (no fused multiply-add: the portable bits).
 ///
 /// # Safety
 /// The CPU must support AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn evaluate_task_avx2(task: &BoxTask<'_>, order: &[u64], out: &mut [Vec3], scratch: &mut BoxScratch) {
-    evaluate_task(task, order, out, scratch);
+unsafe fn evaluate_job_avx2(
+    task: &BoxTask<'_>,
+    order: &[u64],
+    out: &mut [Vec3],
+    scratch: &mut BoxScratch,
+    item: usize,
+    unit: Option<usize>,
+) {
+    evaluate_job(task, order, out, scratch, item, unit);
 }
 
-/// [`evaluate_task`] compiled for AVX-512 F and VL (32 vector registers; no fused
+/// [`evaluate_job`] compiled for AVX-512 F and VL (32 vector registers; no fused
 /// multiply-add: the portable bits).
 ///
 /// # Safety
 /// The CPU must support AVX-512 F and VL and AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,avx512f,avx512vl")]
-unsafe fn evaluate_task_avx512(task: &BoxTask<'_>, order: &[u64], out: &mut [Vec3], scratch: &mut BoxScratch) {
-    evaluate_task(task, order, out, scratch);
+unsafe fn evaluate_job_avx512(
+    task: &BoxTask<'_>,
+    order: &[u64],
+    out: &mut [Vec3],
+    scratch: &mut BoxScratch,
+    item: usize,
+    unit: Option<usize>,
+) {
+    evaluate_job(task, order, out, scratch, item, unit);
+}
+
+/// The velocities (with the `1 / 4 pi`) at the sorted targets `order` of one job into `out`:
+/// its work items of `item` targets one after the other (the same items, so the same boxes
+/// and bits, as one job per item), or with `unit`, its units of at most that many targets
+/// (the two-level sum; a unit cut by the job's end becomes two).
+#[inline(always)]
+fn evaluate_job(
+    task: &BoxTask<'_>,
+    order: &[u64],
+    out: &mut [Vec3],
+    scratch: &mut BoxScratch,
+    item: usize,
+    unit: Option<usize>,
+) {
+    match unit {
+        None => {
+            for (out, order) in out.chunks_mut(item).zip(order.chunks(item)) {
+                evaluate_task(task, order, out, scratch);
+            }
+        }
+        Some(unit) => evaluate_units(task, order, out, scratch, unit),
+    }
 }
 
 /// The velocities (with the `1 / 4 pi`) at the sorted targets `order` of one work item, box
@@ -288,9 +388,111 @@ fn evaluate_task(task: &BoxTask<'_>, order: &[u64], out: &mut [Vec3], scratch: &
     octree_leaves(order, 0, 30, task.box_size, &mut leaves);
     for &(lo, hi) in &leaves {
         let (lo, hi) = (lo as usize, hi as usize);
-        box_velocities(task, &order[lo..hi], scratch, &mut out[lo..hi]);
+        box_velocities(
+            task,
+            (task.v, task.count),
+            &order[lo..hi],
+            scratch,
+            &mut out[lo..hi],
+            None,
+        );
     }
     scratch.leaves = leaves;
+}
+
+/// The two-level sum over the sorted targets `order` of one job: the job is cut into the
+/// leaves of the targets' octree with at most `unit` targets (as the boxes are, at a larger
+/// size); each unit takes every vortex far from it (the boxes' criterion with the unit's
+/// centre and radius) into its local expansion, once, and gathers the others as its
+/// candidates; each of its boxes then takes the far candidates into its own expansion, adds
+/// the unit's shifted to its centre, and sums the near candidates exactly. A unit of one box
+/// is that box, summed as in the one-level sum.
+#[inline(always)]
+fn evaluate_units(task: &BoxTask<'_>, order: &[u64], out: &mut [Vec3], scratch: &mut BoxScratch, unit: usize) {
+    let mut units = std::mem::take(&mut scratch.units);
+    let mut leaves = std::mem::take(&mut scratch.leaves);
+    let mut candidates = std::mem::take(&mut scratch.candidates);
+    units.clear();
+    octree_leaves(order, 0, 30, unit, &mut units);
+    let v = task.v;
+    for &(unit_lo, unit_hi) in &units {
+        let (order, out) = (
+            &order[unit_lo as usize..unit_hi as usize],
+            &mut out[unit_lo as usize..unit_hi as usize],
+        );
+        leaves.clear();
+        octree_leaves(order, 0, 30, task.box_size, &mut leaves);
+        if leaves.len() == 1 {
+            box_velocities(task, (v, task.count), order, scratch, out, None);
+            continue;
+        }
+        let (c, rho2) = centre_and_radius2(task.targets, order);
+        let near2 = near_distance2(rho2, task.theta);
+        scratch.dist2.resize(v.x.len(), 0.0);
+        let inherited =
+            LocalPolynomial::from_coefficients(&far_coefficients(v, c, task.eps2, near2, &mut scratch.dist2));
+        let count = scratch.dist2[..task.count].iter().filter(|&&d| d <= near2).count();
+        // Padding: zero strength at the origin, which adds exactly zero (as in
+        // `VortexParticles`).
+        for a in &mut candidates {
+            a.clear();
+            a.resize(count.next_multiple_of(LANES), 0.0);
+        }
+        let mut m = 0;
+        for k in 0..task.count {
+            if scratch.dist2[k] <= near2 {
+                for (a, src) in candidates.iter_mut().zip([v.x, v.y, v.z, v.sx, v.sy, v.sz]) {
+                    a[m] = src[k];
+                }
+                m += 1;
+            }
+        }
+        let [x, y, z, sx, sy, sz] = &candidates;
+        let near = VortexArrays { x, y, z, sx, sy, sz };
+        for &(lo, hi) in &leaves {
+            let (lo, hi) = (lo as usize, hi as usize);
+            box_velocities(
+                task,
+                (near, count),
+                &order[lo..hi],
+                scratch,
+                &mut out[lo..hi],
+                Some((&inherited, c)),
+            );
+        }
+    }
+    scratch.units = units;
+    scratch.leaves = leaves;
+    scratch.candidates = candidates;
+}
+
+/// The centre of the bounding box of the targets `order` and the largest squared distance
+/// of one of them from it.
+fn centre_and_radius2(targets: &[Vec3], order: &[u64]) -> ([Real; 3], Real) {
+    let mut lo = [Real::INFINITY; 3];
+    let mut hi = [Real::NEG_INFINITY; 3];
+    for &key in order {
+        let p = targets[(key & 0xffff_ffff) as usize];
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let c = [0, 1, 2].map(|a| 0.5 * (lo[a] + hi[a]));
+    let rho2 = order.iter().fold(0.0 as Real, |r, &key| {
+        let p = targets[(key & 0xffff_ffff) as usize];
+        let (dx, dy, dz) = (p.x - c[0], p.y - c[1], p.z - c[2]);
+        r.max(dx * dx + dy * dy + dz * dz)
+    });
+    (c, rho2)
+}
+
+/// The squared distance from a centre within which a vortex is near a box or unit of squared
+/// radius `rho2`: far when `2 rho < theta |r|`, and never within [`MIN_FAR_DISTANCE_M`] of the
+/// centre (a box of coincident targets has `rho = 0`).
+#[inline(always)]
+fn near_distance2(rho2: Real, theta: Real) -> Real {
+    (4.0 * rho2 / (theta * theta)).max(MIN_FAR_DISTANCE_M * MIN_FAR_DISTANCE_M)
 }
 
 /// The boxes over `order` (sorted keys `key << 32 | index`, all in one Morton cell of
@@ -336,10 +538,20 @@ fn octree_leaves(order: &[u64], base: usize, shift: u32, max: usize, out: &mut V
 
 /// The velocities at the targets `order` of one box into `out`: the far vortices' local
 /// expansion about the box's centre plus the near vortices' exact sum, in groups of
-/// [`GROUP`] targets (a partial group repeats its last target in the spare lanes).
+/// [`GROUP`] targets (a partial group repeats its last target in the spare lanes). The
+/// vortices are `vortices` (arrays padded to [`LANES`], and the real count); with
+/// `inherited`, the two-level sum's unit expansion and its centre are added, shifted to the
+/// box's centre.
 #[inline(always)]
-fn box_velocities(task: &BoxTask<'_>, order: &[u64], scratch: &mut BoxScratch, out: &mut [Vec3]) {
-    let v = task.v;
+fn box_velocities(
+    task: &BoxTask<'_>,
+    vortices: (VortexArrays<'_>, usize),
+    order: &[u64],
+    scratch: &mut BoxScratch,
+    out: &mut [Vec3],
+    inherited: Option<(&LocalPolynomial, [Real; 3])>,
+) {
+    let (v, count) = vortices;
     let scale = 1.0 / (4.0 * PI);
     scratch.groups.clear();
     for chunk in order.chunks(GROUP) {
@@ -351,44 +563,28 @@ fn box_velocities(task: &BoxTask<'_>, order: &[u64], scratch: &mut BoxScratch, o
         scratch.groups.push(g);
     }
     if order.len() <= GROUP {
-        // One group: every vortex exactly.
+        // One group: every vortex exactly (and the unit's expansion at each target).
         let mut u = Lanes::default();
-        near_field_group(v.range(0, task.count), &scratch.groups[0], task.eps2, &mut u);
+        near_field_group(v.range(0, count), &scratch.groups[0], task.eps2, &mut u);
+        if let Some((unit, centre)) = inherited {
+            add_polynomial_group(unit, centre, &scratch.groups[0], &mut u);
+        }
         for (l, o) in out.iter_mut().enumerate() {
             *o = Vec3::new(u.x[l], u.y[l], u.z[l]) * scale;
         }
         return;
     }
-    let mut lo = [Real::INFINITY; 3];
-    let mut hi = [Real::NEG_INFINITY; 3];
-    for g in &scratch.groups {
-        for (a, lanes) in [&g.x, &g.y, &g.z].into_iter().enumerate() {
-            for &x in lanes {
-                lo[a] = lo[a].min(x);
-                hi[a] = hi[a].max(x);
-            }
-        }
-    }
-    let c = [0, 1, 2].map(|a| 0.5 * (lo[a] + hi[a]));
-    let mut rho2: Real = 0.0;
-    for g in &scratch.groups {
-        for l in 0..GROUP {
-            let (dx, dy, dz) = (g.x[l] - c[0], g.y[l] - c[1], g.z[l] - c[2]);
-            rho2 = rho2.max(dx * dx + dy * dy + dz * dz);
-        }
-    }
-    // Far when 2 rho < theta |r|: |r|^2 > 4 rho^2 / theta^2; and never within
-    // `MIN_FAR_DISTANCE_M` of the centre (a box of coincident targets has `rho = 0`).
-    let near2 = (4.0 * rho2 / (task.theta * task.theta)).max(MIN_FAR_DISTANCE_M * MIN_FAR_DISTANCE_M);
+    let (c, rho2) = centre_and_radius2(task.targets, order);
+    let near2 = near_distance2(rho2, task.theta);
     scratch.dist2.resize(v.x.len(), 0.0);
     let coefficients = far_coefficients(v, c, task.eps2, near2, &mut scratch.dist2);
 
-    let near_count = scratch.dist2[..task.count].iter().filter(|&&d| d <= near2).count();
+    let near_count = scratch.dist2[..count].iter().filter(|&&d| d <= near2).count();
     for a in &mut scratch.near {
         a.resize(near_count, 0.0);
     }
     let mut m = 0;
-    for k in 0..task.count {
+    for k in 0..count {
         if scratch.dist2[k] <= near2 {
             for (a, src) in scratch.near.iter_mut().zip([v.x, v.y, v.z, v.sx, v.sy, v.sz]) {
                 a[m] = src[k];
@@ -398,13 +594,32 @@ fn box_velocities(task: &BoxTask<'_>, order: &[u64], scratch: &mut BoxScratch, o
     }
     let [x, y, z, sx, sy, sz] = &scratch.near;
     let near = VortexArrays { x, y, z, sx, sy, sz };
+    let polynomial = inherited.map(|(unit, centre)| {
+        let mut p = LocalPolynomial::from_coefficients(&coefficients);
+        p.add(&unit.shifted([0, 1, 2].map(|a| c[a] - centre[a])));
+        p
+    });
     for (out, g) in out.chunks_mut(GROUP).zip(&scratch.groups) {
         let mut u = Lanes::default();
         near_field_group(near, g, task.eps2, &mut u);
-        far_field_group(&coefficients, c, g, &mut u);
+        match &polynomial {
+            Some(p) => add_polynomial_group(p, c, g, &mut u),
+            None => far_field_group(&coefficients, c, g, &mut u),
+        }
         for (l, o) in out.iter_mut().enumerate() {
             *o = Vec3::new(u.x[l], u.y[l], u.z[l]) * scale;
         }
+    }
+}
+
+/// Adds the polynomial `p` about `c` at each target lane of `t` to `u`.
+#[inline(always)]
+fn add_polynomial_group(p: &LocalPolynomial, c: [Real; 3], t: &Lanes, u: &mut Lanes) {
+    for l in 0..GROUP {
+        let f = p.at([t.x[l] - c[0], t.y[l] - c[1], t.z[l] - c[2]]);
+        u.x[l] += f[0];
+        u.y[l] += f[1];
+        u.z[l] += f[2];
     }
 }
 

@@ -20,7 +20,8 @@
 //!                 "sign": "physical", "limiter": false},
 //!  "loss": "within_step", "loss_region": "near_samples",
 //!  "summation": {"method": "auto", "opening_angle": 0.7, "leaf_size": 32, "local_opening_angle": 0.6,
-//!                "box_size": 128, "local_from_vortices": 200, "tree_from_vortices": 16000}}
+//!                "box_size": 128, "two_level_from_targets": 120000, "local_from_vortices": 200,
+//!                "tree_from_vortices": 16000}}
 //! ```
 
 use crate::biot_savart::{BiotSavartSummation, DirectSummation, VortexVolume};
@@ -334,6 +335,7 @@ mod tests {
                     "leaf_size": 32,
                     "local_opening_angle": 0.6 as Real,
                     "box_size": 128,
+                    "two_level_from_targets": 120000,
                     "local_from_vortices": 200,
                     "tree_from_vortices": 16000
                 }

@@ -7,12 +7,12 @@
 //!
 //! ```json
 //! "summation": {"method": "auto", "opening_angle": 0.7, "leaf_size": 32,
-//!               "local_opening_angle": 0.6, "box_size": 128,
+//!               "local_opening_angle": 0.6, "box_size": 128, "two_level_from_targets": 120000,
 //!               "local_from_vortices": 200, "tree_from_vortices": 16000}
 //! ```
 
 use crate::biot_savart::{BiotSavartSummation, DirectSummation, VortexParticles};
-use crate::local_expansion::{DEFAULT_BOX_SIZE, LocalExpansionSummation};
+use crate::local_expansion::{DEFAULT_BOX_SIZE, DEFAULT_TWO_LEVEL_FROM_TARGETS, LocalExpansionSummation};
 use crate::tree_summation::BarnesHutSummation;
 use serde::{Deserialize, Serialize};
 use sph_core::{Real, SimError, Vec3};
@@ -54,6 +54,13 @@ pub struct SummationParams {
     pub local_opening_angle: Real,
     /// The most targets in a box of the local expansions (1 to 4096). Default 128.
     pub box_size: usize,
+    /// The fewest targets (fluid particles) for which the local expansions work in two
+    /// levels (at least 1): units of 16 boxes take the vortices far from them once, and
+    /// their boxes see only the others. Default 120 000: on jittered lattices with vortices
+    /// at 1 % to 20 % of the targets, the two levels took 1.02 to 1.11 of one level's time up
+    /// to 59 319 targets, 0.85 to 0.93 at 148 877, 0.62 to 0.80 at 300 763 and about 0.4 at a
+    /// million (`docs/methods.md` section 10.4).
+    pub two_level_from_targets: usize,
     /// With `auto`: the fewest vortex particles summed by the local expansions (at least 1).
     /// Default 200: at 59 319 targets, 150 vortices took 1.77 ms direct and 1.94 ms by the
     /// local expansions, 593 vortices 6.4 and 3.3 ms (one run on 2 cores, `docs/methods.md`
@@ -74,6 +81,7 @@ impl Default for SummationParams {
             leaf_size: BarnesHutSummation::DEFAULT_LEAF_SIZE,
             local_opening_angle: LocalExpansionSummation::DEFAULT_OPENING_ANGLE,
             box_size: DEFAULT_BOX_SIZE,
+            two_level_from_targets: DEFAULT_TWO_LEVEL_FROM_TARGETS,
             local_from_vortices: 200,
             tree_from_vortices: 16_000,
         }
@@ -88,6 +96,13 @@ impl SummationParams {
     pub fn validate(&self, path: &str) -> Result<(), SimError> {
         self.tree(path)?;
         self.local(path)?;
+        if self.two_level_from_targets == 0 {
+            return Err(SimError::invalid(
+                format!("{path}.two_level_from_targets"),
+                self.two_level_from_targets,
+                "at least 1 vortex particle",
+            ));
+        }
         if self.local_from_vortices == 0 {
             return Err(SimError::invalid(
                 format!("{path}.local_from_vortices"),
@@ -124,7 +139,7 @@ impl SummationParams {
     }
 
     fn local(&self, path: &str) -> Result<LocalExpansionSummation, SimError> {
-        LocalExpansionSummation::new(self.local_opening_angle, self.box_size).map_err(|e| match e {
+        let local = LocalExpansionSummation::new(self.local_opening_angle, self.box_size).map_err(|e| match e {
             SimError::InvalidConfig { field, value, allowed } => SimError::InvalidConfig {
                 field: format!(
                     "{path}.{}",
@@ -138,7 +153,8 @@ impl SummationParams {
                 allowed,
             },
             other => other,
-        })
+        })?;
+        Ok(local.with_two_levels_from(self.two_level_from_targets))
     }
 
     fn tree(&self, path: &str) -> Result<BarnesHutSummation, SimError> {
@@ -247,6 +263,13 @@ mod tests {
                     ..Default::default()
                 },
                 "mcvsph.summation.box_size",
+            ),
+            (
+                SummationParams {
+                    two_level_from_targets: 0,
+                    ..Default::default()
+                },
+                "mcvsph.summation.two_level_from_targets",
             ),
         ] {
             let err = bad.build("mcvsph.summation").unwrap_err().to_string();

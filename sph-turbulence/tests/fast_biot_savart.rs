@@ -27,11 +27,13 @@ fn local(theta: Real) -> LocalExpansionSummation {
 
 use sph_turbulence::local_expansion;
 
-/// Both approximations at their defaults.
-fn approximations() -> [Box<dyn BiotSavartSummation>; 2] {
+/// The approximations at their defaults: the tree, and the local expansions in one level and
+/// in two (whatever the vortex count).
+fn approximations() -> [Box<dyn BiotSavartSummation>; 3] {
     [
         Box::new(BarnesHutSummation::default()),
-        Box::new(LocalExpansionSummation::default()),
+        Box::new(LocalExpansionSummation::default().with_two_levels_from(usize::MAX)),
+        Box::new(LocalExpansionSummation::default().with_two_levels_from(1)),
     ]
 }
 
@@ -290,7 +292,7 @@ fn the_error_falls_with_the_opening_angle() {
 fn results_are_bit_identical_for_one_and_two_threads() {
     let v = clustered_set(3000, 4, 8);
     let targets = targets_at_and_around(&v, 3000, 9);
-    for k in 0..2 {
+    for k in 0..3 {
         let in_pool = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             pool.install(|| run(approximations()[k].as_mut(), &v, &targets, 0.02))
@@ -303,6 +305,54 @@ fn results_are_bit_identical_for_one_and_two_threads() {
         assert_eq!(first, run(s.as_mut(), &v, &targets, 0.02), "{}", s.name());
         assert_eq!(first, one, "{}", s.name());
     }
+}
+
+/// The two-level local sum on a lattice large against its units (64 000 targets, 1 % of
+/// them vortices, as MCVSPH's samples), where the units take most vortices into their
+/// expansions: within the 1 % of the direct sum, as the one-level sum, and not the same
+/// numbers (the second level is used).
+#[test]
+fn two_levels_match_direct_on_a_large_lattice() {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(12);
+    let d: Real = 0.02;
+    let side = 40;
+    let mut targets = Vec::new();
+    for i in 0..side {
+        for j in 0..side {
+            for k in 0..side {
+                let jitter = Vec3::new(rng.random(), rng.random(), rng.random()) * (0.1 * d);
+                targets.push(Vec3::new(i as Real, j as Real, k as Real) * d + jitter);
+            }
+        }
+    }
+    let n = targets.len();
+    let mut v = VortexParticles::new();
+    for _ in 0..n / 100 {
+        let s = Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
+        v.push(targets[rng.random_range(0..n)], s * 1e-6);
+    }
+    let exact = run(&mut DirectSummation::new(), &v, &targets, 2.0 * d);
+    let one = run(
+        &mut LocalExpansionSummation::default().with_two_levels_from(usize::MAX),
+        &v,
+        &targets,
+        2.0 * d,
+    );
+    let two = run(
+        &mut LocalExpansionSummation::default().with_two_levels_from(1),
+        &v,
+        &targets,
+        2.0 * d,
+    );
+    let (rms_one, _) = errors(&one, &exact);
+    let (rms_two, max_two) = errors(&two, &exact);
+    println!("lattice: relative RMS error one level {rms_one:.3e}, two levels {rms_two:.3e} (largest {max_two:.3e})");
+    assert!(rms_two < 0.01 && rms_one < 0.01, "{rms_one}, {rms_two}");
+    let (difference, _) = errors(&two, &one);
+    assert!(
+        difference > 1e-5,
+        "the two levels gave the one-level numbers ({difference})"
+    );
 }
 
 /// The AVX2 build (where the CPU has it) and the portable build of the tree give the same
@@ -537,7 +587,10 @@ fn measure_local_expansions() {
 fn measure_local_against_the_tree_at_scale() {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(1);
     let d: Real = 0.02;
-    for side in [39usize, 67, 100] {
+    for side in std::env::var("SIDES")
+        .map(|v| v.split(',').map(|x| x.parse().unwrap()).collect::<Vec<usize>>())
+        .unwrap_or(vec![39usize, 67, 100])
+    {
         let mut targets = Vec::new();
         for i in 0..side {
             for j in 0..side {
@@ -553,7 +606,10 @@ fn measure_local_against_the_tree_at_scale() {
             let s = Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
             v.push(targets[rng.random_range(0..n)], s * 1e-6);
         }
-        for mut s in approximations() {
+        for (mut s, label) in approximations()
+            .into_iter()
+            .zip(["tree", "local, one level", "local, two levels"])
+        {
             run(s.as_mut(), &v, &targets, 2.0 * d);
             let t0 = std::time::Instant::now();
             for _ in 0..3 {
@@ -561,11 +617,67 @@ fn measure_local_against_the_tree_at_scale() {
             }
             let t = t0.elapsed().as_secs_f64() / 3.0;
             println!(
-                "{n} targets x {} vortices: {} {:.1} ms ({:.0} ns per target)",
+                "{n} targets x {} vortices: {label} {:.1} ms ({:.0} ns per target)",
                 v.len(),
-                s.name(),
                 t * 1e3,
                 t * 1e9 / n as f64
+            );
+        }
+    }
+}
+
+/// Not a check: the local expansions in one level and in two on jittered lattices of
+/// 12 167 to 300 763 targets with vortices at 1 %, 5 % and 20 % of them (below the tree's
+/// 16 000), the measurement behind the two levels' thresholds (`docs/methods.md` section
+/// 10.4). Medians of five alternated calls.
+#[test]
+#[ignore = "a measurement, not a check: prints the one- and two-level local sums' times (run with -- --ignored --nocapture --test-threads=1)"]
+fn measure_two_levels() {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+    let d: Real = 0.02;
+    for side in [23usize, 39, 53, 67] {
+        let mut targets = Vec::new();
+        for i in 0..side {
+            for j in 0..side {
+                for k in 0..side {
+                    let jitter = Vec3::new(rng.random(), rng.random(), rng.random()) * (0.1 * d);
+                    targets.push(Vec3::new(i as Real, j as Real, k as Real) * d + jitter);
+                }
+            }
+        }
+        let n = targets.len();
+        for percent in [1usize, 5, 20] {
+            let count = n * percent / 100;
+            if count >= 16_000 {
+                continue;
+            }
+            let mut v = VortexParticles::new();
+            for _ in 0..count {
+                let s = Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
+                v.push(targets[rng.random_range(0..n)], s * 1e-6);
+            }
+            let mut sums = [
+                LocalExpansionSummation::default().with_two_levels_from(usize::MAX),
+                LocalExpansionSummation::default().with_two_levels_from(1),
+            ];
+            let mut times = [Vec::new(), Vec::new()];
+            for _ in 0..5 {
+                for (s, t) in sums.iter_mut().zip(&mut times) {
+                    run(s, &v, &targets, 2.0 * d);
+                    let t0 = std::time::Instant::now();
+                    run(s, &v, &targets, 2.0 * d);
+                    t.push(t0.elapsed().as_secs_f64());
+                }
+            }
+            let [one, two] = times.map(|mut t| {
+                t.sort_by(f64::total_cmp);
+                t[2]
+            });
+            println!(
+                "{n} targets x {count} vortices: one level {:.2} ms, two levels {:.2} ms ({:.2})",
+                one * 1e3,
+                two * 1e3,
+                two / one
             );
         }
     }
