@@ -7,6 +7,10 @@
 //! expansions and the Barnes-Hut tree code at their defaults: 600, 2 400 and 6 000 vortices at 60 000 targets (MCVSPH's 1 %, 4 % and 10 %),
 //! and N vortices at N targets for
 //! N = 10 000 and 60 000 (the full Biot-Savart baseline, every particle a vortex).
+//!
+//! The group `biot_savart_two_levels` compares the local expansions in one level and in two
+//! at MCVSPH's 1 % of 300 763 targets (a jittered lattice, the scaling table's size), where
+//! the default takes two levels.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rand::{RngExt, SeedableRng};
@@ -113,5 +117,39 @@ fn bench_tree(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_direct, bench_tree);
+fn bench_two_levels(c: &mut Criterion) {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+    let mut group = c.benchmark_group("biot_savart_two_levels");
+    group.sample_size(10);
+    let (side, spacing): (usize, Real) = (67, 0.02);
+    let mut targets = Vec::with_capacity(side * side * side);
+    for i in 0..side {
+        for j in 0..side {
+            for k in 0..side {
+                let jitter = Vec3::new(rng.random(), rng.random(), rng.random()) * (0.1 * spacing);
+                targets.push(Vec3::new(i as Real, j as Real, k as Real) * spacing + jitter);
+            }
+        }
+    }
+    let n = targets.len();
+    let mut vortices = VortexParticles::new();
+    for _ in 0..n / 100 {
+        let s = Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
+        vortices.push(targets[rng.random_range(0..n)], s * 1e-6);
+    }
+    let mut out = vec![Vec3::zeros(); n];
+    group.throughput(Throughput::Elements((n * vortices.len()) as u64));
+    for (label, from) in [("one_level", usize::MAX), ("two_levels", 1)] {
+        let mut sum = LocalExpansionSummation::default().with_two_levels_from(from);
+        group.bench_function(format!("{label}/{}_vortices_x_{n}_targets", vortices.len()), |b| {
+            b.iter(|| {
+                sum.velocities(black_box(&vortices), black_box(&targets), 2.0 * spacing, &mut out);
+                black_box(&out);
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_direct, bench_tree, bench_two_levels);
 criterion_main!(benches);
