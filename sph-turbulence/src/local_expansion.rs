@@ -59,7 +59,9 @@
 //!   sphere holds most of a compact set, and the second level only adds its pass.
 //! - **Determinism**: the boxes follow from the target set alone, each box sums in a fixed
 //!   order, and work items of up to `BOXES_PER_TASK` (8) boxes' worth of targets run in
-//!   parallel, so the result is the same for any thread count. The portable, AVX2 and AVX-512
+//!   parallel (in two levels, jobs of at least two units, units cut at a job's end; the jobs
+//!   follow from the target count and the parameters alone), so the result is the same for
+//!   any thread count. The portable, AVX2 and AVX-512
 //!   builds are the same source without fused multiply-adds: the same bits.
 //! - **No allocation** once the buffers have grown: the per-item buffers of near vortices,
 //!   target groups and leaves are reserved for the whole vortex set and the largest item at
@@ -126,8 +128,10 @@ pub struct LocalExpansionSummation {
     build: TraversalBuild,
 }
 
-/// The buffers of one work item: the box's targets in groups of [`GROUP`] lanes, the near
-/// vortices of the box at hand and the squared distances of every vortex from its centre.
+/// The buffers of one parallel job (its work items, or in two levels its units, one after
+/// the other): the box's targets in groups of [`GROUP`] lanes, the near vortices of the box
+/// at hand, the squared distances of every vortex from its centre, and in two levels the
+/// job's units and the unit's candidates.
 #[derive(Clone, Debug, Default)]
 struct BoxScratch {
     leaves: Vec<(u32, u32)>,
@@ -914,6 +918,35 @@ mod tests {
             for (a, e) in out.iter().zip(&exact) {
                 assert!(a.iter().all(|c| c.is_finite()), "offset {offset}: {a:?}");
                 assert!((a - e).norm() <= 2e-3 * e.norm(), "offset {offset}: {a:?} vs {e:?}");
+            }
+        }
+    }
+
+    /// The 45 coefficients of real vortices, rewritten as a polynomial, give the values of
+    /// `far_field_at` itself (which the two-level sum's boxes replace by the polynomial).
+    #[test]
+    fn the_polynomial_of_the_coefficients_gives_the_far_field() {
+        let mut v = VortexParticles::new();
+        for k in 0..5 {
+            let f = k as Real;
+            v.push(
+                Vec3::new(0.6 + 0.1 * f.sin(), -0.5 + 0.07 * f, 0.4 * f.cos()),
+                Vec3::new(f.cos(), (2.0 * f).sin(), 0.3 - 0.1 * f),
+            );
+        }
+        let mut dist2 = vec![0.0; v.arrays().x.len()];
+        let k = far_coefficients(v.arrays(), [0.0; 3], 1e-4, 0.0, &mut dist2);
+        let p = crate::local_polynomial::LocalPolynomial::from_coefficients(&k);
+        for d in [
+            [0.0, 0.0, 0.0],
+            [0.05, -0.02, 0.03],
+            [-0.04, 0.06, -0.01],
+            [0.02, 0.02, -0.07],
+        ] {
+            let (want, got) = (far_field_at(&k, d), p.at(d));
+            let scale = want.iter().map(|c| c.abs()).sum::<Real>();
+            for i in 0..3 {
+                assert!((got[i] - want[i]).abs() <= 1e-5 * scale, "{d:?}: {got:?} vs {want:?}");
             }
         }
     }

@@ -57,7 +57,7 @@ pub struct SummationParams {
     /// The fewest targets (fluid particles) for which the local expansions work in two
     /// levels (at least 1): units of 16 boxes take the vortices far from them once, and
     /// their boxes see only the others. Default 120 000: on jittered lattices with vortices
-    /// at 1 % to 20 % of the targets, the two levels took 1.02 to 1.11 of one level's time up
+    /// at 1 % to 20 % of the targets, the two levels took 0.98 to 1.11 of one level's time up
     /// to 59 319 targets, 0.85 to 0.93 at 148 877, 0.62 to 0.80 at 300 763 and about 0.4 at a
     /// million (`docs/methods.md` section 10.4).
     pub two_level_from_targets: usize,
@@ -100,7 +100,7 @@ impl SummationParams {
             return Err(SimError::invalid(
                 format!("{path}.two_level_from_targets"),
                 self.two_level_from_targets,
-                "at least 1 vortex particle",
+                "at least 1 target",
             ));
         }
         if self.local_from_vortices == 0 {
