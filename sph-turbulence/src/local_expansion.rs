@@ -71,7 +71,7 @@
 use crate::biot_savart::{BiotSavartSummation, LANES, VortexArrays, VortexParticles, horizontal_sum};
 use crate::local_polynomial::LocalPolynomial;
 use crate::tree_summation::{
-    GROUP, Lanes, TraversalBuild, check_count, check_opening_angle, near_field_group, sort_targets, unsort_in_place,
+    GROUP, Lanes, TraversalBuild, check_count, check_opening_angle, near_field_group, sort_targets,
 };
 use rayon::prelude::*;
 use sph_core::real::PI;
@@ -119,6 +119,8 @@ pub struct LocalExpansionSummation {
     target_order: Vec<u64>,
     /// The radix sort's second buffer.
     sort_scratch: Vec<u64>,
+    /// The velocities in the order of `target_order`.
+    sorted_out: Vec<Vec3>,
     /// One scratch per parallel job.
     scratch: Vec<BoxScratch>,
     /// The most parallel jobs, [`MAX_SCRATCH`] (fewer in tests).
@@ -186,6 +188,7 @@ impl LocalExpansionSummation {
             box_size,
             target_order: Vec::new(),
             sort_scratch: Vec::new(),
+            sorted_out: Vec::new(),
             scratch: Vec::new(),
             max_jobs: MAX_SCRATCH,
             two_level_from_targets: DEFAULT_TWO_LEVEL_FROM_TARGETS,
@@ -252,6 +255,8 @@ impl BiotSavartSummation for LocalExpansionSummation {
             return;
         }
         sort_targets(targets, &mut self.target_order, &mut self.sort_scratch);
+        self.sorted_out.clear();
+        self.sorted_out.resize(n, Vec3::zeros());
         let task = self.box_size * BOXES_PER_TASK;
         let tasks = n.div_ceil(task);
         let v = vortices.arrays();
@@ -275,8 +280,8 @@ impl BiotSavartSummation for LocalExpansionSummation {
         }
         let eps2 = core_radius_m * core_radius_m;
         let (theta, box_size, build) = (self.opening_angle, self.box_size, self.build);
-        // The velocities in the targets' sorted order, then moved to their indices.
-        out.par_chunks_mut(job)
+        self.sorted_out
+            .par_chunks_mut(job)
             .zip(self.target_order.par_chunks(job))
             .zip(self.scratch[..jobs].par_iter_mut())
             .for_each(|((out, order), scratch)| {
@@ -304,7 +309,9 @@ impl BiotSavartSummation for LocalExpansionSummation {
                     _ => evaluate_job(&shared, order, out, scratch, task, unit),
                 }
             });
-        unsort_in_place(&mut self.target_order, out);
+        for (&key, u) in self.target_order.iter().zip(&self.sorted_out) {
+            out[(key & 0xffff_ffff) as usize] = *u;
+        }
     }
 }
 

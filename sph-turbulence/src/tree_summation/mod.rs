@@ -77,6 +77,8 @@ pub struct BarnesHutSummation {
     target_order: Vec<u64>,
     /// The radix sort's second buffer.
     sort_scratch: Vec<u64>,
+    /// The velocities in the order of `target_order`.
+    sorted_out: Vec<Vec3>,
     /// The build of the group traversal this CPU runs.
     build: TraversalBuild,
 }
@@ -158,6 +160,7 @@ impl BarnesHutSummation {
             tree: Octree::default(),
             target_order: Vec::new(),
             sort_scratch: Vec::new(),
+            sorted_out: Vec::new(),
             build: TraversalBuild::detect(),
         })
     }
@@ -227,13 +230,15 @@ impl BiotSavartSummation for BarnesHutSummation {
         }
         self.tree.build(vortices, self.leaf_size, self.opening_angle);
         sort_targets(targets, &mut self.target_order, &mut self.sort_scratch);
+        self.sorted_out.clear();
+        self.sorted_out.resize(n, Vec3::zeros());
         let tree = &self.tree;
         let eps2 = core_radius_m * core_radius_m;
         let quadrupole = self.quadrupole;
         let build = self.build;
         let task = GROUP * GROUPS_PER_TASK;
-        // The velocities in the targets' sorted order, then moved to their indices.
-        out.par_chunks_mut(task)
+        self.sorted_out
+            .par_chunks_mut(task)
             .zip(self.target_order.par_chunks(task))
             .for_each(|(out, order)| match build {
                 #[cfg(target_arch = "x86_64")]
@@ -249,7 +254,9 @@ impl BiotSavartSummation for BarnesHutSummation {
                 },
                 _ => evaluate_task::<Separate>(tree, targets, order, out, eps2, quadrupole),
             });
-        unsort_in_place(&mut self.target_order, out);
+        for (&key, u) in self.target_order.iter().zip(&self.sorted_out) {
+            out[(key & 0xffff_ffff) as usize] = *u;
+        }
     }
 }
 
@@ -374,39 +381,6 @@ pub(crate) fn sort_targets(targets: &[Vec3], order: &mut Vec<u64>, scratch: &mut
     debug_assert!(order.is_sorted(), "the radix passes sort the keys");
 }
 
-/// Moves `values`, held in the order of the sorted keys `order` (`key << 32 | index`), to
-/// their targets' indices in place: afterwards `values[index]` holds what `values[p]` held,
-/// for the key at `p` with that index. It follows the permutation's cycles, marking each
-/// position whose value has moved in its key's top bit (free: the Morton key has 30 bits),
-/// and clears the marks at the end, so it needs no buffer of its own (a second array of the
-/// sorted values was 12 bytes per target).
-pub(crate) fn unsort_in_place(order: &mut [u64], values: &mut [Vec3]) {
-    const MOVED: u64 = 1 << 63;
-    debug_assert_eq!(order.len(), values.len(), "one value per key");
-    let index = |key: u64| (key & 0xffff_ffff) as usize;
-    for start in 0..order.len().min(values.len()) {
-        if order[start] & MOVED != 0 {
-            continue;
-        }
-        // The value at `p` belongs at `index(order[p])`: carry it there, pick up the value
-        // found there, and go on until the cycle comes back to `start`.
-        let (mut p, mut carried) = (start, values[start]);
-        loop {
-            order[p] |= MOVED;
-            let to = index(order[p]);
-            if to == start {
-                values[start] = carried;
-                break;
-            }
-            carried = std::mem::replace(&mut values[to], carried);
-            p = to;
-        }
-    }
-    for key in order.iter_mut() {
-        *key &= !MOVED;
-    }
-}
-
 /// `sum_k s_k x K(t - x_k)` at the targets of a group by one stackless depth-first traversal:
 /// a node far enough from the group's bounding box (so from each of its targets) is
 /// expanded and skipped, a near leaf summed exactly, a near inner node opened (its first
@@ -442,39 +416,4 @@ fn group_velocity<F: MulAdd>(tree: &Octree, t: &Lanes, eps2: Real, quadrupole: b
         i = node.skip as usize;
     }
     u
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Moving the sorted values in place gives what a scatter into a second array gives, and
-    /// leaves the keys as they were.
-    #[test]
-    fn unsorting_in_place_equals_a_scatter() {
-        for n in [0usize, 1, 2, 7, 1000] {
-            let targets: Vec<Vec3> = (0..n)
-                .map(|i| {
-                    let f = i as Real;
-                    Vec3::new((f * 0.37).sin(), (f * 0.53).cos(), (f * 0.11).sin())
-                })
-                .collect();
-            let (mut order, mut scratch) = (Vec::new(), Vec::new());
-            sort_targets(&targets, &mut order, &mut scratch);
-            let keys = order.clone();
-            // A value per sorted position that names its target.
-            let mut values: Vec<Vec3> = order
-                .iter()
-                .map(|&k| Vec3::new((k & 0xffff_ffff) as Real, 0.5, -1.0))
-                .collect();
-            let mut scattered = vec![Vec3::zeros(); n];
-            for (&k, v) in order.iter().zip(&values) {
-                scattered[(k & 0xffff_ffff) as usize] = *v;
-            }
-            unsort_in_place(&mut order, &mut values);
-            assert_eq!(values, scattered, "{n} targets");
-            assert_eq!(order, keys, "{n} targets: the marks are cleared");
-            assert!(values.iter().enumerate().all(|(i, v)| v.x == i as Real));
-        }
-    }
 }
