@@ -63,10 +63,11 @@
 //!   follow from the target count and the parameters alone), so the result is the same for
 //!   any thread count. The portable, AVX2 and AVX-512
 //!   builds are the same source without fused multiply-adds: the same bits.
-//! - **No allocation** once the buffers have grown: the per-item buffers of near vortices,
-//!   target groups and leaves are reserved for the whole vortex set and the largest item at
-//!   each call, so that a later call of the same or smaller sizes allocates nothing, whatever
-//!   the geometry.
+//! - **No allocation** once the buffers have grown: the per-job buffers of near vortices,
+//!   target groups and leaves (in two levels also the units and their candidates) are
+//!   reserved for the whole vortex set and the largest work item (in two levels, the largest
+//!   job) at each call, so that a later call of the same or smaller sizes allocates nothing,
+//!   whatever the geometry.
 
 use crate::biot_savart::{BiotSavartSummation, LANES, VortexArrays, VortexParticles, horizontal_sum};
 use crate::local_polynomial::LocalPolynomial;
