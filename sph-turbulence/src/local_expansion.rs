@@ -53,7 +53,7 @@
 //!   degree two: `crate::local_polynomial`, the local-to-local translation of a fast
 //!   multipole method) to its own expansion of the far candidates, and sums the near ones
 //!   exactly. Every far vortex is still expanded about a centre it is far from by the same
-//!   criterion, so the error is of the same size (4.37e-3 against 4.35e-3 for one level on a
+//!   criterion, so the error is of the same size (4.36e-3 against 4.35e-3 for one level on a
 //!   64 000-target lattice, `tests/fast_biot_savart.rs`). At a million targets and 10 000
 //!   vortices this is 0.40 of one level's time; below about 100 000 targets a unit's near
 //!   sphere holds most of a compact set, and the second level only adds its pass.
@@ -70,7 +70,7 @@
 //!   whatever the geometry.
 
 use crate::biot_savart::{BiotSavartSummation, LANES, VortexArrays, VortexParticles, horizontal_sum};
-use crate::local_polynomial::LocalPolynomial;
+use crate::local_polynomial::{LocalPolynomial, pair_products};
 use crate::tree_summation::{
     GROUP, Lanes, TraversalBuild, check_count, check_opening_angle, near_field_group, sort_targets,
 };
@@ -730,14 +730,7 @@ fn far_field_group(k: &[Real; COEFFICIENTS], c: [Real; 3], t: &Lanes, u: &mut La
 /// The far field at one offset `d` from the box centre.
 #[inline(always)]
 fn far_field_at(k: &[Real; COEFFICIENTS], d: [Real; 3]) -> [Real; 3] {
-    let dd = [
-        d[0] * d[0],
-        d[1] * d[1],
-        d[2] * d[2],
-        2.0 * d[0] * d[1],
-        2.0 * d[0] * d[2],
-        2.0 * d[1] * d[2],
-    ];
+    let dd = pair_products(d);
     let norm2 = dd[0] + dd[1] + dd[2];
     let cd = [
         k[15] * d[0] + k[16] * d[1] + k[17] * d[2],

@@ -25,6 +25,21 @@ pub(crate) struct LocalPolynomial {
     pub h: [[Real; 6]; 3],
 }
 
+/// The products `d_j d_k` of an offset for the pairs `xx, yy, zz, xy, xz, yz`, the mixed ones
+/// doubled: a second-order form `(1/2) H[d, d]` with `H` as a pair list is
+/// `(1/2) sum_p H_p pair_products(d)_p` (also the `E[d, d]` of the coefficient form).
+#[inline(always)]
+pub(crate) fn pair_products(d: [Real; 3]) -> [Real; 6] {
+    [
+        d[0] * d[0],
+        d[1] * d[1],
+        d[2] * d[2],
+        2.0 * d[0] * d[1],
+        2.0 * d[0] * d[2],
+        2.0 * d[1] * d[2],
+    ]
+}
+
 /// The index in a symmetric pair list `xx, yy, zz, xy, xz, yz` of the pair `(j, k)`.
 const PAIR: [[usize; 3]; 3] = [[0, 3, 4], [3, 1, 5], [4, 5, 2]];
 
@@ -88,14 +103,7 @@ impl LocalPolynomial {
     /// The value at the offset `d` from the centre.
     #[inline(always)]
     pub fn at(&self, d: [Real; 3]) -> [Real; 3] {
-        let dd = [
-            d[0] * d[0],
-            d[1] * d[1],
-            d[2] * d[2],
-            2.0 * d[0] * d[1],
-            2.0 * d[0] * d[2],
-            2.0 * d[1] * d[2],
-        ];
+        let dd = pair_products(d);
         let mut u = [0.0; 3];
         for i in 0..3 {
             let h = &self.h[i];

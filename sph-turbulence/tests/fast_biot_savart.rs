@@ -106,6 +106,32 @@ fn targets_at_and_around(v: &VortexParticles, extra: usize, seed: u64) -> Vec<Ve
     t
 }
 
+/// A jittered lattice of `side^3` targets of spacing `spacing_m` (m), each displaced by up to
+/// a tenth of the spacing along each axis.
+fn jittered_lattice(side: usize, spacing_m: Real, rng: &mut rand_pcg::Pcg64) -> Vec<Vec3> {
+    let mut targets = Vec::with_capacity(side * side * side);
+    for i in 0..side {
+        for j in 0..side {
+            for k in 0..side {
+                let jitter = Vec3::new(rng.random(), rng.random(), rng.random()) * (0.1 * spacing_m);
+                targets.push(Vec3::new(i as Real, j as Real, k as Real) * spacing_m + jitter);
+            }
+        }
+    }
+    targets
+}
+
+/// `count` vortices at targets drawn uniformly (with replacement), strengths uniform in
+/// `[-0.5, 0.5]^3 1e-6` (m^3/s): MCVSPH's samples of a flow.
+fn vortices_at_random_targets(targets: &[Vec3], count: usize, rng: &mut rand_pcg::Pcg64) -> VortexParticles {
+    let mut v = VortexParticles::new();
+    for _ in 0..count {
+        let s = Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
+        v.push(targets[rng.random_range(0..targets.len())], s * 1e-6);
+    }
+    v
+}
+
 /// The 1 % target of both approximations at their defaults on a set, with the largest error
 /// printed.
 fn check_default(label: &str, v: &VortexParticles, targets: &[Vec3], eps: Real) {
@@ -316,21 +342,9 @@ fn two_levels_match_direct_on_a_large_lattice() {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(12);
     let d: Real = 0.02;
     let side = 40;
-    let mut targets = Vec::new();
-    for i in 0..side {
-        for j in 0..side {
-            for k in 0..side {
-                let jitter = Vec3::new(rng.random(), rng.random(), rng.random()) * (0.1 * d);
-                targets.push(Vec3::new(i as Real, j as Real, k as Real) * d + jitter);
-            }
-        }
-    }
+    let targets = jittered_lattice(side, d, &mut rng);
     let n = targets.len();
-    let mut v = VortexParticles::new();
-    for _ in 0..n / 100 {
-        let s = Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
-        v.push(targets[rng.random_range(0..n)], s * 1e-6);
-    }
+    let v = vortices_at_random_targets(&targets, n / 100, &mut rng);
     let exact = run(&mut DirectSummation::new(), &v, &targets, 2.0 * d);
     let one = run(
         &mut LocalExpansionSummation::default().with_two_levels_from(usize::MAX),
@@ -531,15 +545,7 @@ fn measure_error_and_time() {
 fn measure_local_expansions() {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(1);
     let d: Real = 0.02;
-    let mut targets = Vec::new();
-    for i in 0..39 {
-        for j in 0..39 {
-            for k in 0..39 {
-                let jitter = Vec3::new(rng.random(), rng.random(), rng.random()) * (0.1 * d);
-                targets.push(Vec3::new(i as Real, j as Real, k as Real) * d + jitter);
-            }
-        }
-    }
+    let targets = jittered_lattice(39, d, &mut rng);
     let n = targets.len();
     let best_of = |s: &mut dyn BiotSavartSummation, v: &VortexParticles| {
         let mut out = run(s, v, &targets, 2.0 * d);
@@ -552,11 +558,7 @@ fn measure_local_expansions() {
         (out, best * 1e3)
     };
     for count in [50usize, 150, 593, 2373, 6000, 12_000, 24_000, 40_000] {
-        let mut v = VortexParticles::new();
-        for _ in 0..count {
-            let s = Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
-            v.push(targets[rng.random_range(0..n)], s * 1e-6);
-        }
+        let v = vortices_at_random_targets(&targets, count, &mut rng);
         let (exact, t_direct) = best_of(&mut DirectSummation::new(), &v);
         let (tree_out, t_tree) = best_of(&mut BarnesHutSummation::default(), &v);
         println!(
@@ -587,25 +589,10 @@ fn measure_local_expansions() {
 fn measure_local_against_the_tree_at_scale() {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(1);
     let d: Real = 0.02;
-    for side in std::env::var("SIDES")
-        .map(|v| v.split(',').map(|x| x.parse().unwrap()).collect::<Vec<usize>>())
-        .unwrap_or(vec![39usize, 67, 100])
-    {
-        let mut targets = Vec::new();
-        for i in 0..side {
-            for j in 0..side {
-                for k in 0..side {
-                    let jitter = Vec3::new(rng.random(), rng.random(), rng.random()) * (0.1 * d);
-                    targets.push(Vec3::new(i as Real, j as Real, k as Real) * d + jitter);
-                }
-            }
-        }
+    for side in [39usize, 67, 100] {
+        let targets = jittered_lattice(side, d, &mut rng);
         let n = targets.len();
-        let mut v = VortexParticles::new();
-        for _ in 0..n / 100 {
-            let s = Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
-            v.push(targets[rng.random_range(0..n)], s * 1e-6);
-        }
+        let v = vortices_at_random_targets(&targets, n / 100, &mut rng);
         for (mut s, label) in approximations()
             .into_iter()
             .zip(["tree", "local, one level", "local, two levels"])
@@ -636,26 +623,14 @@ fn measure_two_levels() {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
     let d: Real = 0.02;
     for side in [23usize, 39, 53, 67] {
-        let mut targets = Vec::new();
-        for i in 0..side {
-            for j in 0..side {
-                for k in 0..side {
-                    let jitter = Vec3::new(rng.random(), rng.random(), rng.random()) * (0.1 * d);
-                    targets.push(Vec3::new(i as Real, j as Real, k as Real) * d + jitter);
-                }
-            }
-        }
+        let targets = jittered_lattice(side, d, &mut rng);
         let n = targets.len();
         for percent in [1usize, 5, 20] {
             let count = n * percent / 100;
             if count >= 16_000 {
                 continue;
             }
-            let mut v = VortexParticles::new();
-            for _ in 0..count {
-                let s = Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
-                v.push(targets[rng.random_range(0..n)], s * 1e-6);
-            }
+            let v = vortices_at_random_targets(&targets, count, &mut rng);
             let mut sums = [
                 LocalExpansionSummation::default().with_two_levels_from(usize::MAX),
                 LocalExpansionSummation::default().with_two_levels_from(1),
